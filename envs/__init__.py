@@ -1,0 +1,64 @@
+"""Benchmark environments of the suite: the seven PGMORL MuJoCo tasks and MMSD.
+
+``import envs`` registers the gymnasium ids (``gymnasium.make("MO-Hopper-v2")``) and offers
+:func:`make_batched` for the batched training simulator. Conventions (MO-Gymnasium's): ``step``
+returns the objective vector as a float64 array, envs carry a ``reward_space``.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import gymnasium
+
+from envs.batched import BatchedEnv, BatchedMujocoEnv, BatchStep, EpisodeStats
+from envs.mmsd import BatchedMMSDEnv, MMSDConfig, MMSDEnv
+from envs.mujoco_env import MOMujocoEnv
+from envs.registry import (
+    MMSD_TASK_IDS,
+    MUJOCO_TASK_IDS,
+    TASKS,
+    TaskSpec,
+    UnknownTaskError,
+    task_spec,
+)
+
+__all__ = [
+    "BatchStep", "BatchedEnv", "BatchedMMSDEnv", "BatchedMujocoEnv", "EpisodeStats",
+    "MMSDConfig", "MMSDEnv", "MMSD_TASK_IDS", "MOMujocoEnv", "MUJOCO_TASK_IDS", "TASKS",
+    "TaskSpec", "UnknownTaskError", "make_batched", "task_spec",
+]
+
+
+def make_batched(task_id: str, num_envs: int, seed: int = 0, **options: Any) -> BatchedEnv:
+    """B copies of ``task_id`` stepped per call, with auto-reset.
+
+    Args:
+        task_id: any id of ``envs.TASKS``.
+        num_envs: B ≥ 1.
+        seed: copy i is seeded with ``seed + i``.
+        **options: MuJoCo: ``nthread``; MMSD: ``preset`` and :class:`MMSDConfig` fields.
+    """
+    spec = task_spec(task_id)
+    if spec.kind == "mujoco":
+        return BatchedMujocoEnv(task_id, num_envs, seed=seed, **options)
+    return BatchedMMSDEnv(task_id, num_envs, seed=seed, **options)
+
+
+def _register() -> None:
+    for task_id, spec in TASKS.items():
+        if task_id in gymnasium.registry:
+            continue
+        entry = "envs.mujoco_env:MOMujocoEnv" if spec.kind == "mujoco" else "envs.mmsd:MMSDEnv"
+        gymnasium.register(
+            id=task_id,
+            entry_point=entry,
+            # MMSD ends its episodes itself (terminated at t = T, T configurable)
+            max_episode_steps=spec.horizon if spec.kind == "mujoco" else None,
+            kwargs={"task_id": task_id},
+            # the reward is a vector (MO-Gymnasium's convention), which the checker flags
+            disable_env_checker=True,
+        )
+
+
+_register()
