@@ -30,6 +30,9 @@ from envs.validation import check_actions, check_num_envs
 __all__ = ["BatchStep", "EpisodeStats", "BatchedEnv", "BatchedMujocoEnv", "default_threads"]
 
 
+_MAX_STATE = 1e10  # MuJoCo's mjMAXVAL: larger state values count as diverged
+
+
 def default_threads() -> int:
     """Threads for physics: the CPUs this process may use."""
     try:
@@ -164,7 +167,7 @@ class BatchedEnv(ABC):
         self._obs = obs
         return BatchStep(obs, obj, terminated, truncated, final_obs, episodes)
 
-    def close(self) -> None:
+    def close(self) -> None:  # noqa: B027  (optional hook; nothing to release by default)
         """Release resources (threads); the env cannot be stepped afterwards."""
 
 
@@ -226,6 +229,13 @@ class BatchedMujocoEnv(BatchedEnv):
             qpos: (k, nq) positions; qvel: (k, nv) velocities.
         """
         ids = np.asarray(ids, dtype=np.int64)
+        qpos, qvel = np.asarray(qpos, dtype=np.float64), np.asarray(qvel, dtype=np.float64)
+        for name, arr in (("qpos", qpos), ("qvel", qvel)):
+            expected = (len(ids), self._sim[name].shape[1])
+            if arr.shape != expected:
+                raise ValueError(f"set_state: {name} must have shape {expected}, got {arr.shape}")
+            if not (np.isfinite(arr).all() and np.abs(arr).max(initial=0.0) < _MAX_STATE):
+                raise ValueError(f"set_state: {name} must be finite and below {_MAX_STATE:g}")
         self._sim["qpos"][ids] = qpos
         self._sim["qvel"][ids] = qvel
         obs = self._after_state_write(ids)

@@ -78,7 +78,7 @@ class TaskKernel:
 
     # --- shared mechanics -------------------------------------------------------------------
     def prepare_action(self, action: np.ndarray) -> np.ndarray:
-        """The control written to ``data.ctrl``: clipped to the bounds unless the task never clips."""
+        """The control for ``data.ctrl``: clipped to the bounds unless the task never clips."""
         if self.clip_action:
             return np.clip(action, self.action_low, self.action_high)
         return action

@@ -228,7 +228,8 @@ def test_seeded_determinism(task):
         rng = np.random.default_rng(5)
         out = []
         for _ in range(60):
-            o, r, te, tr, _ = env.step(rng.uniform(-1, 1, env.action_space.shape).astype(np.float32))
+            a = rng.uniform(-1, 1, env.action_space.shape).astype(np.float32)
+            o, r, te, tr, _ = env.step(a)
             out.append(np.concatenate([o, r]))
             if te or tr:
                 env.reset()

@@ -1,0 +1,188 @@
+"""Speed reports of the suite: ``python -m reproduce.benchmark envs``.
+
+``envs``: for each task, the batched simulator's env steps per second (full ``step()``: action
+checks, physics, observations, objectives, auto-reset) beside the physics limit measured in the
+same run, MuJoCo's C rollout loop (``mujoco.rollout``) on the same model with the same thread
+count and random controls, and their ratio. So that both sides simulate the same kind of states
+(a fallen Hopper or Humanoid costs the solver more or less than an upright one), the limit's
+rollouts start from the reset state and last the mean episode length the batched run saw.
+Gymnasium's single-env ``step()`` on the same task is reported for scale. One JSON line per task
+on stdout; ``--output`` also writes them to a file.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import platform
+import shlex
+import sys
+import time
+from collections.abc import Callable, Sequence
+
+import gymnasium
+import mujoco
+import numpy as np
+from mujoco import rollout
+
+import envs
+from envs.mujoco_models import build_model
+
+__all__ = ["bench_envs", "main"]
+
+
+def _best_rate(fn: Callable[[], None], steps: int, repeats: int) -> float:
+    """Best of ``repeats`` timings of ``fn`` (which performs ``steps`` env steps), steps/s."""
+    best = np.inf
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        fn()
+        best = min(best, time.perf_counter() - t0)
+    return steps / best
+
+
+def _batched_rate(
+    task: str, num_envs: int, steps: int, threads: int, repeats: int
+) -> tuple[float, int]:
+    """(env steps/s, mean episode length in steps, or ``steps`` if no episode ended)."""
+    options = {"nthread": threads} if envs.task_spec(task).kind == "mujoco" else {}
+    env = envs.make_batched(task, num_envs, seed=0, **options)
+    env.reset()
+    rng = np.random.default_rng(0)
+    # the same control distribution as the physics limit: uniform over the bounds
+    # (unbounded actions, MMSD-ref's, drawn from [-1, 1])
+    low = np.where(np.isfinite(env.action_low), env.action_low, -1.0)
+    high = np.where(np.isfinite(env.action_high), env.action_high, 1.0)
+    actions = rng.uniform(low, high, size=(steps, num_envs, env.act_dim))
+    for t in range(min(10, steps)):  # warm-up
+        env.step(actions[t])
+
+    lengths: list[np.ndarray] = []
+
+    def run() -> None:
+        for t in range(steps):
+            lengths.append(env.step(actions[t]).episodes.lengths)
+
+    rate = _best_rate(run, steps * num_envs, repeats)
+    ended = np.concatenate(lengths)
+    return rate, int(round(ended.mean())) if ended.size else steps
+
+
+def _physics_limit(
+    task: str, num_envs: int, steps: int, threads: int, repeats: int, episode: int
+) -> float:
+    """MuJoCo's threaded C rollout over the same model: env steps (frame_skip substeps) / s.
+
+    Rollouts of ``episode`` env steps from the reset state, repeated to cover ``steps``.
+    """
+    spec = envs.task_spec(task)
+    assert spec.frame_skip is not None
+    model = build_model(task)
+    data = mujoco.MjData(model)
+    mujoco.mj_forward(model, data)
+    full = mujoco.mjtState.mjSTATE_FULLPHYSICS
+    state = np.empty(mujoco.mj_stateSize(model, full))
+    mujoco.mj_getState(model, data, state, full)
+    initial = np.tile(state, (num_envs, 1))
+    rng = np.random.default_rng(0)
+    low, high = model.actuator_ctrlrange.T
+    episode = max(1, min(episode, steps))
+    calls = -(-steps // episode)
+    control = rng.uniform(low, high, size=(calls, num_envs, episode * spec.frame_skip, model.nu))
+    datas = [mujoco.MjData(model) for _ in range(threads)]
+    with rollout.Rollout(nthread=threads if threads > 1 else 0) as pool:
+        pool.rollout(model, datas, initial, control[0, :, :10])  # warm-up, threads started
+
+        def run() -> None:
+            for k in range(calls):
+                pool.rollout(model, datas, initial, control[k])
+
+        rate = _best_rate(run, calls * episode * num_envs, repeats)
+    return rate
+
+
+def _gymnasium_rate(task: str, steps: int, repeats: int) -> float:
+    env = gymnasium.make(task)
+    env.reset(seed=0)
+    rng = np.random.default_rng(0)
+    actions = rng.uniform(-1, 1, size=(steps, env.action_space.shape[0])).astype(np.float32)
+
+    def run() -> None:
+        for t in range(steps):
+            _, _, terminated, truncated, _ = env.step(actions[t])
+            if terminated or truncated:
+                env.reset()
+
+    return _best_rate(run, steps, repeats)
+
+
+def bench_envs(
+    tasks: Sequence[str], num_envs: int, steps: int, threads: int, repeats: int
+) -> list[dict]:
+    """Measure every task; returns one record per task (see the module docstring)."""
+    records = []
+    for task in tasks:
+        spec = envs.task_spec(task)
+        batched, episode = _batched_rate(task, num_envs, steps, threads, repeats)
+        single = _gymnasium_rate(task, steps, repeats)
+        rec: dict = {
+            "task": task,
+            "num_envs": num_envs,
+            "threads": threads,
+            "env_steps_per_s": round(batched, 1),
+            "physics_limit_steps_per_s": None,
+            "ratio": None,
+            "gymnasium_single_steps_per_s": round(single, 1),
+            "gymnasium_single_ratio": None,
+            "mean_episode_steps": episode,
+        }
+        if spec.kind == "mujoco":
+            limit = _physics_limit(task, num_envs, steps, threads, repeats, episode)
+            rec.update(
+                physics_limit_steps_per_s=round(limit, 1),
+                ratio=round(batched / limit, 3),
+                gymnasium_single_ratio=round(single / limit, 3),
+            )
+        records.append(rec)
+    return records
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(
+        prog="python -m reproduce.benchmark",
+        description="Speed reports: 'envs' measures the batched simulator against MuJoCo's "
+        "C rollout limit on every task.",
+    )
+    sub = parser.add_subparsers(dest="what", required=True)
+    p_env = sub.add_parser("envs", help="batched simulator vs physics limit, per task")
+    p_env.add_argument("--tasks", nargs="+", default=list(envs.TASKS), metavar="TASK")
+    p_env.add_argument("--num-envs", type=int, default=64, help="copies per batch (B)")
+    p_env.add_argument("--steps", type=int, default=200, help="env steps per copy per timing")
+    p_env.add_argument("--threads", type=int, default=2, help="physics threads (both sides)")
+    p_env.add_argument("--repeats", type=int, default=3, help="timings per measure; best kept")
+    p_env.add_argument("--output", default=None, help="also write the JSON lines to this file")
+    args = parser.parse_args(argv)
+
+    for task in args.tasks:
+        envs.task_spec(task)  # unknown ids fail before any timing
+    for name in ("num_envs", "steps", "threads", "repeats"):
+        if getattr(args, name) < 1:
+            parser.error(f"--{name.replace('_', '-')} must be >= 1")
+    command = "python -m reproduce.benchmark " + " ".join(
+        shlex.quote(a) for a in (sys.argv[1:] if argv is None else argv)
+    )
+    context = {"mujoco": mujoco.__version__, "python": platform.python_version(),
+               "machine": platform.machine(), "command": command}
+    lines = []
+    for rec in bench_envs(args.tasks, args.num_envs, args.steps, args.threads, args.repeats):
+        line = json.dumps({**rec, **context})
+        print(line, flush=True)
+        lines.append(line)
+    if args.output:
+        with open(args.output, "w") as fh:
+            fh.write("\n".join(lines) + "\n")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

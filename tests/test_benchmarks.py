@@ -1,0 +1,44 @@
+"""pytest-benchmark cases for the simulators (``pytest tests/test_benchmarks.py
+--benchmark-enable``); with the default ``--benchmark-disable`` each runs once as a test.
+
+Also checks that ``python -m reproduce.benchmark envs`` prints well-formed JSON lines.
+"""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from envs import make_batched
+from reproduce import benchmark
+
+
+@pytest.mark.parametrize("task", ["MO-HalfCheetah-v2", "MO-Humanoid-v2", "MMSD-v1"])
+def test_batched_step_speed(benchmark, task):
+    env = make_batched(task, 16, seed=0)
+    env.reset()
+    actions = np.random.default_rng(0).uniform(-0.4, 0.4, size=(16, env.act_dim))
+    result = benchmark(env.step, actions)
+    assert result.obs.shape == (16, env.obs_dim)
+
+
+def test_benchmark_cli_prints_json_lines(capsys, tmp_path):
+    out = tmp_path / "envs.jsonl"
+    code = benchmark.main(["envs", "--tasks", "MO-Swimmer-v2", "MMSD-v1", "--num-envs", "4",
+                           "--steps", "5", "--repeats", "1", "--output", str(out)])
+    assert code == 0
+    lines = capsys.readouterr().out.strip().splitlines()
+    assert len(lines) == 2 and out.read_text().strip().splitlines() == lines
+    swim, mmsd = (json.loads(x) for x in lines)
+    assert swim["task"] == "MO-Swimmer-v2" and swim["env_steps_per_s"] > 0
+    assert swim["ratio"] == pytest.approx(
+        swim["env_steps_per_s"] / swim["physics_limit_steps_per_s"], rel=1e-2)
+    assert mmsd["physics_limit_steps_per_s"] is None
+    assert "reproduce.benchmark envs" in swim["command"]
+
+
+def test_benchmark_cli_rejects_unknown_task():
+    with pytest.raises(Exception, match="unknown task id"):
+        benchmark.main(["envs", "--tasks", "MO-Nope-v0"])
