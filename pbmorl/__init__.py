@@ -1,0 +1,1 @@
+"""PBMORL and the shared multi-objective core: weights, MOPPO, archive, metrics, interfaces."""
