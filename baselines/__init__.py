@@ -1,0 +1,1 @@
+"""Peer algorithms reimplemented on the suite's shared MOPPO core."""

@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import os
 from abc import ABC, abstractmethod
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import mujoco
@@ -129,19 +130,38 @@ class BatchedEnv(ABC):
     def n_obj(self) -> int:
         return self.spec.n_obj
 
-    def reset(self, seed: int | None = None) -> np.ndarray:
-        """Reset every copy; with ``seed``, copy i is re-seeded with ``seed + i``.
+    def reset(self, seed: int | None = None, *, seeds: Sequence[int] | None = None) -> np.ndarray:
+        """Reset every copy; with ``seed``, copy i is re-seeded with ``seed + i``; with ``seeds``,
+        copy i is re-seeded with ``seeds[i]``.
 
         Returns:
             (B, obs_dim) first observations.
         """
-        if seed is not None or not self._rngs:
+        if seeds is not None:
+            if seed is not None or len(seeds) != self.num_envs:
+                raise ValueError(f"seeds must list one seed per copy ({self.num_envs}), "
+                                 "without seed")
+            self._rngs = [seeding.np_random(int(s))[0] for s in seeds]
+        elif seed is not None or not self._rngs:
             base = self._seed if seed is None else int(seed)
             self._rngs = [seeding.np_random(base + i)[0] for i in range(self.num_envs)]
         self._returns[:] = 0.0
         self._lengths[:] = 0
         self._obs = self._reset_copies(np.arange(self.num_envs))
         return self._obs.copy()
+
+    def reset_copies(self, ids: np.ndarray) -> np.ndarray:
+        """Start a new episode in copies ``ids`` only; returns their first observations (k, d)."""
+        if self._obs is None:
+            raise RuntimeError(f"{self.spec.task_id}: call reset() before reset_copies()")
+        ids = np.asarray(ids, dtype=np.int64)
+        if ids.ndim != 1 or (ids < 0).any() or (ids >= self.num_envs).any():
+            raise ValueError(f"copy indices must be a 1-D array in [0, {self.num_envs})")
+        obs = self._reset_copies(ids)
+        self._returns[ids] = 0.0
+        self._lengths[ids] = 0
+        self._obs[ids] = obs
+        return obs.copy()
 
     def step(self, actions: np.ndarray) -> BatchStep:
         """Step all copies with ``actions`` (B, act_dim) and auto-reset the finished ones."""

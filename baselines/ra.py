@@ -1,0 +1,85 @@
+"""RA, the radial algorithm (Parisi et al., IJCNN 2014), as PGMORL runs it (baselines.md §1).
+
+One MOPPO learner per weight of a fixed, evenly spread Das–Dennis grid (H = 5: 6 weights for
+m = 2, 21 for m = 3, as PBMORL seeds), each on its own weight for the whole budget with an equal
+share of it, no weight adaptation and no sharing between learners. Every evaluated policy (after
+every iteration of every learner) is offered to the external Pareto archive, whose final
+contents are the output set Π. It uses no decision maker (a-posteriori method).
+
+Simplified relative to Parisi et al.: the policy-gradient learner is PGMORL's MOPPO rather than
+episodic REINFORCE with normalised per-objective gradients, as in PGMORL's own RA baseline.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+from tqdm import tqdm
+
+import envs
+from pbmorl.interface import Budget, RunResult, RunStoppedError
+from pbmorl.moppo import MOPPO, MOPPOConfig, MOPPODivergedError, config_from_dict
+from pbmorl.recording import RunRecorder
+from pbmorl.weights import das_dennis
+
+__all__ = ["RA", "RAConfig"]
+
+
+@dataclass(frozen=True)
+class RAConfig:
+    """Attributes:
+        weight_divisions: H of the Das–Dennis grid.
+        moppo: MOPPO hyperparameters (task defaults fill the unset ones).
+        env_options: options of the task's simulator (e.g. MMSD preset fields).
+    """
+
+    weight_divisions: int = 5
+    moppo: MOPPOConfig = field(default_factory=MOPPOConfig)
+    env_options: dict[str, Any] = field(default_factory=dict)
+
+    @classmethod
+    def from_dict(cls, d: dict[str, Any] | None) -> RAConfig:
+        d = dict(d or {})
+        if isinstance(d.get("moppo"), dict):
+            d["moppo"] = config_from_dict(MOPPOConfig, d["moppo"])
+        return config_from_dict(cls, d)
+
+
+class RA:
+    """The radial algorithm; see the module docstring."""
+
+    name = "RA"
+    config_class = RAConfig
+
+    def run(self, task_id: str, budget: Budget, seed: int, decision_maker: Any = None,
+            config: RAConfig | dict | None = None, progress: bool = True) -> RunResult:
+        cfg = config if isinstance(config, RAConfig) else RAConfig.from_dict(config)
+        spec = envs.task_spec(task_id)
+        weights = das_dennis(spec.n_obj, cfg.weight_divisions)
+        moppo_cfg = cfg.moppo.resolve(task_id)
+        per_iteration = len(weights) * moppo_cfg.batch_size
+        total = budget.total(len(weights))
+        iterations = total // per_iteration
+        if iterations < 1:
+            raise ValueError(
+                f"RA on {task_id}: budget {total} env steps is smaller than one rollout of all "
+                f"{len(weights)} learners ({per_iteration} steps = {len(weights)} × "
+                f"{moppo_cfg.num_envs} envs × {moppo_cfg.num_steps} steps)")
+        trainer = MOPPO(task_id, weights, moppo_cfg, seed=seed, total_iterations=iterations,
+                        env_options=cfg.env_options)
+        rec = RunRecorder(self.name, task_id, seed, budget, cfg, spec.n_obj)
+        bar = tqdm(range(iterations), desc=f"RA {task_id} seed {seed}", disable=not progress,
+                   unit="it")
+        for it in bar:
+            try:
+                step = trainer.step()
+            except MOPPODivergedError as err:
+                raise RunStoppedError(str(err), rec.result("diverged", str(err))) from err
+            except KeyboardInterrupt as err:
+                raise RunStoppedError("interrupted", rec.result("interrupted",
+                                                                "KeyboardInterrupt")) from err
+            rec.train_env_steps += step.train_env_steps
+            rec.record(step.objectives, step.weights, it, step.eval_env_steps)
+            bar.set_postfix(env_steps=rec.train_env_steps, ep=len(rec.archive))
+        return rec.result()

@@ -1,0 +1,179 @@
+"""The interface every algorithm of the suite implements, and the record a run returns.
+
+A run takes a task id, a budget (training env steps of all policies together, method.md
+"Budget"), a seed, an optional decision maker and a config dataclass, and returns a
+:class:`RunResult`. Results round-trip through JSON exactly (floats are written with ``repr``
+precision), so stored records reproduce tables bit for bit.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import tempfile
+from dataclasses import asdict, dataclass, field
+from typing import Any, Protocol, runtime_checkable
+
+import numpy as np
+
+__all__ = ["Budget", "EvaluatedPoint", "RunResult", "Algorithm", "RunStoppedError"]
+
+RESULT_FORMAT = "pbmorl-run-v1"
+
+
+@dataclass(frozen=True)
+class Budget:
+    """Training budget of a run.
+
+    Attributes:
+        env_steps: training env steps of all policies together (the suite's reading); with
+            ``per_task`` the reference code's reading: env steps per task.
+        per_task: count the budget per task instead of in total.
+    """
+
+    env_steps: int
+    per_task: bool = False
+
+    def __post_init__(self) -> None:
+        if isinstance(self.env_steps, bool) or not isinstance(self.env_steps, int | np.integer):
+            raise TypeError(f"Budget.env_steps must be an int, got {self.env_steps!r}")
+        if self.env_steps < 1:
+            raise ValueError(f"Budget.env_steps must be >= 1, got {self.env_steps}")
+
+    def total(self, num_tasks: int) -> int:
+        """Total training env steps for ``num_tasks`` tasks."""
+        return self.env_steps * num_tasks if self.per_task else self.env_steps
+
+
+@dataclass(frozen=True)
+class EvaluatedPoint:
+    """One evaluated policy: its objective vector after ``env_steps`` training steps of the run.
+
+    Attributes:
+        objectives: F(π), (m,). weight: the weight it trained on, (m,).
+        env_steps: training env steps of the run when it was evaluated.
+        iteration: the run's iteration. slot: the population slot.
+    """
+
+    objectives: tuple[float, ...]
+    weight: tuple[float, ...]
+    env_steps: int
+    iteration: int
+    slot: int
+
+
+@dataclass
+class RunResult:
+    """What a run returns and what the runner stores.
+
+    Attributes:
+        algorithm, task_id, seed: identify the run. budget: its budget.
+        config: the algorithm's config as a plain dict.
+        ep_objectives, ep_weights: the output set Π (the final EP), (n, m) each.
+        points: every evaluated policy, in order.
+        queries: the decision-maker queries (empty for a-posteriori methods).
+        train_env_steps, eval_env_steps: steps used, counted separately.
+        wall_time_s: seconds of the whole run.
+        status: ``"ok"``, ``"diverged"`` (a non-finite loss stopped it) or ``"interrupted"``.
+        message: why a run stopped early.
+        extra: algorithm-specific data (e.g. the GP's predictions per round).
+    """
+
+    algorithm: str
+    task_id: str
+    seed: int
+    budget: Budget
+    config: dict[str, Any]
+    ep_objectives: np.ndarray
+    ep_weights: np.ndarray
+    points: list[EvaluatedPoint] = field(default_factory=list)
+    queries: list[dict[str, Any]] = field(default_factory=list)
+    train_env_steps: int = 0
+    eval_env_steps: int = 0
+    wall_time_s: float = 0.0
+    status: str = "ok"
+    message: str = ""
+    extra: dict[str, Any] = field(default_factory=dict)
+
+    def to_dict(self) -> dict[str, Any]:
+        return {
+            "format": RESULT_FORMAT,
+            "algorithm": self.algorithm, "task_id": self.task_id, "seed": self.seed,
+            "budget": asdict(self.budget), "config": self.config,
+            "ep_objectives": np.asarray(self.ep_objectives, dtype=float).tolist(),
+            "ep_weights": np.asarray(self.ep_weights, dtype=float).tolist(),
+            "points": [asdict(p) for p in self.points], "queries": self.queries,
+            "train_env_steps": self.train_env_steps, "eval_env_steps": self.eval_env_steps,
+            "wall_time_s": self.wall_time_s, "status": self.status, "message": self.message,
+            "extra": self.extra,
+        }
+
+    @classmethod
+    def from_dict(cls, d: dict[str, Any]) -> RunResult:
+        if d.get("format") != RESULT_FORMAT:
+            raise ValueError(f"not a {RESULT_FORMAT} record (format={d.get('format')!r})")
+        m = len(d["points"][0]["objectives"]) if d["points"] else None
+
+        def arr(x: list) -> np.ndarray:
+            a = np.asarray(x, dtype=np.float64)
+            return a.reshape(0, m or 0) if a.size == 0 else a
+
+        return cls(
+            algorithm=d["algorithm"], task_id=d["task_id"], seed=int(d["seed"]),
+            budget=Budget(**d["budget"]), config=d["config"],
+            ep_objectives=arr(d["ep_objectives"]), ep_weights=arr(d["ep_weights"]),
+            points=[EvaluatedPoint(tuple(p["objectives"]), tuple(p["weight"]),
+                                   int(p["env_steps"]), int(p["iteration"]), int(p["slot"]))
+                    for p in d["points"]],
+            queries=list(d["queries"]), train_env_steps=int(d["train_env_steps"]),
+            eval_env_steps=int(d["eval_env_steps"]), wall_time_s=float(d["wall_time_s"]),
+            status=d["status"], message=d["message"], extra=dict(d["extra"]),
+        )
+
+    def to_json(self) -> str:
+        return json.dumps(self.to_dict())
+
+    @classmethod
+    def from_json(cls, text: str) -> RunResult:
+        return cls.from_dict(json.loads(text))
+
+    def save(self, path: str | os.PathLike) -> None:
+        """Write atomically: a temporary file in the same folder, then a rename."""
+        path = os.fspath(path)
+        folder = os.path.dirname(path) or "."
+        os.makedirs(folder, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(dir=folder, prefix=".tmp-", suffix=".json")
+        try:
+            with os.fdopen(fd, "w") as fh:
+                fh.write(self.to_json())
+            os.replace(tmp, path)
+        except BaseException:
+            if os.path.exists(tmp):
+                os.unlink(tmp)
+            raise
+
+    @classmethod
+    def load(cls, path: str | os.PathLike) -> RunResult:
+        with open(path) as fh:
+            return cls.from_json(fh.read())
+
+
+class RunStoppedError(RuntimeError):
+    """A run stopped early (non-finite loss, interruption); ``result`` holds everything so far."""
+
+    def __init__(self, message: str, result: RunResult) -> None:
+        super().__init__(message)
+        self.result = result
+
+
+@runtime_checkable
+class Algorithm(Protocol):
+    """An algorithm of the suite. ``config_class`` is its config dataclass."""
+
+    name: str
+    config_class: type
+
+    def run(self, task_id: str, budget: Budget, seed: int, decision_maker: Any = None,
+            config: Any = None, progress: bool = True) -> RunResult:
+        """Run once; raises :class:`RunStoppedError` (with the partial result) on early stop."""
+        ...

@@ -1,0 +1,134 @@
+"""MOPPO hyperparameters: PGMORL's settings per task (tasks.md §7), every one overridable.
+
+Task-dependent fields default to ``None`` and are filled by :meth:`MOPPOConfig.resolve` from the
+table below; an explicit value always wins.
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass, fields, replace
+from typing import Any, Literal
+
+from envs import task_spec
+from envs.batched import default_threads
+
+__all__ = ["MOPPOConfig", "TASK_DEFAULTS", "config_from_dict"]
+
+# PGMORL (mit-gfx/PGMORL scripts/*.py) per task: PPO processes, steps per process, γ, eval episodes.
+# MMSD: the PBMORL reference code's 512 steps × 1 process and clip 0.15 (mmsd.md §2).
+TASK_DEFAULTS: dict[str, dict[str, Any]] = {
+    "MO-Ant-v2": {"num_envs": 4},
+    "MO-HalfCheetah-v2": {"num_envs": 4},
+    "MO-Hopper-v2": {"num_envs": 4},
+    "MO-Hopper-v3": {"num_envs": 4},
+    "MO-Humanoid-v2": {"num_envs": 8, "gamma": 0.99, "eval_episodes": 6},
+    "MO-Swimmer-v2": {"num_envs": 4},
+    "MO-Walker2d-v2": {"num_envs": 4},
+    "MMSD-v1": {"num_envs": 1, "num_steps": 512, "clip_coef": 0.15},
+    "MMSD-ref-v1": {"num_envs": 1, "num_steps": 512, "clip_coef": 0.15},
+}
+_GENERIC = {"num_envs": 4, "num_steps": 2048, "gamma": 0.995, "clip_coef": 0.2,
+            "eval_episodes": 1}
+
+
+@dataclass(frozen=True)
+class MOPPOConfig:
+    """Hyperparameters of the population-batched MOPPO.
+
+    Attributes:
+        num_envs: env copies per task (PGMORL's PPO processes).
+        num_steps: rollout length per copy; a task's batch is num_envs × num_steps.
+        num_minibatches, update_epochs: PPO minibatches per epoch and epochs per iteration.
+        gamma, gae_lambda: discount and GAE λ, per objective.
+        clip_coef: PPO ratio clip and value clip.
+        vf_coef, ent_coef: value-loss and entropy coefficients (PGMORL: 0.5, 0).
+        max_grad_norm: gradient-norm clip per task.
+        learning_rate: Adam step size; with ``anneal_lr`` it decays linearly to 0 over the run.
+        adam_eps: Adam ε.
+        hidden: width of the two tanh layers of actor and critic.
+        obs_clip, reward_clip: clips after normalisation (±10).
+        norm_eps: ε of the normalisers (1e-8).
+        eval_episodes: evaluation episodes per policy (1; Humanoid 6).
+        scalarization: ``"ws"`` (weighted sum, w·A) or ``"tch"`` (Tchebycheff, baselines.md §9).
+        tch_temperature: softmin temperature of the Tchebycheff weights.
+        dtype: network precision, ``"float32"`` (default) or ``"float64"`` (PGMORL's).
+        torch_threads: intra-op threads for torch's update (None: the CPUs this process may use;
+            the update runs while the physics threads are idle). Results are reproducible for a
+            fixed thread count.
+    """
+
+    num_envs: int | None = None
+    num_steps: int | None = None
+    num_minibatches: int = 32
+    update_epochs: int = 10
+    gamma: float | None = None
+    gae_lambda: float = 0.95
+    clip_coef: float | None = None
+    vf_coef: float = 0.5
+    ent_coef: float = 0.0
+    max_grad_norm: float = 0.5
+    learning_rate: float = 3e-4
+    anneal_lr: bool = True
+    adam_eps: float = 1e-5
+    hidden: int = 64
+    obs_clip: float = 10.0
+    reward_clip: float = 10.0
+    norm_eps: float = 1e-8
+    eval_episodes: int | None = None
+    scalarization: Literal["ws", "tch"] = "ws"
+    tch_temperature: float = 0.05
+    dtype: Literal["float32", "float64"] = "float32"
+    torch_threads: int | None = None
+
+    def resolve(self, task_id: str) -> MOPPOConfig:
+        """This config with the task's defaults filled in, validated."""
+        task_spec(task_id)
+        table = {**_GENERIC, **TASK_DEFAULTS.get(task_id, {}), "torch_threads": default_threads()}
+        filled = {k: table[k] for k, v in asdict(self).items() if v is None and k in table}
+        cfg = replace(self, **filled)
+        cfg._validate()
+        return cfg
+
+    def _validate(self) -> None:
+        positive_ints = ("num_envs", "num_steps", "num_minibatches", "update_epochs", "hidden",
+                         "eval_episodes", "torch_threads")
+        for name in positive_ints:
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, int) or v < 1:
+                raise ValueError(f"MOPPOConfig.{name} must be a positive int, got {v!r}")
+        assert self.num_envs is not None and self.num_steps is not None
+        if (self.num_envs * self.num_steps) % self.num_minibatches:
+            raise ValueError(
+                f"MOPPOConfig: batch num_envs × num_steps = {self.num_envs * self.num_steps} is "
+                f"not divisible by num_minibatches = {self.num_minibatches}"
+            )
+        for name in ("gamma", "gae_lambda"):
+            v = getattr(self, name)
+            if not 0.0 <= v <= 1.0:
+                raise ValueError(f"MOPPOConfig.{name} must be in [0, 1], got {v}")
+        for name in ("clip_coef", "learning_rate", "adam_eps", "max_grad_norm", "norm_eps",
+                     "tch_temperature", "obs_clip", "reward_clip"):
+            if not getattr(self, name) > 0:
+                raise ValueError(f"MOPPOConfig.{name} must be > 0, got {getattr(self, name)}")
+        if self.scalarization not in ("ws", "tch"):
+            raise ValueError(f"MOPPOConfig.scalarization must be 'ws' or 'tch', "
+                             f"got {self.scalarization!r}")
+        if self.dtype not in ("float32", "float64"):
+            raise ValueError(f"MOPPOConfig.dtype must be 'float32' or 'float64', got {self.dtype!r}")
+
+    @property
+    def batch_size(self) -> int:
+        """Transitions per task per iteration."""
+        assert self.num_envs is not None and self.num_steps is not None
+        return self.num_envs * self.num_steps
+
+
+def config_from_dict(cls: type, values: dict[str, Any] | None) -> Any:
+    """Build dataclass ``cls`` from a dict, refusing unknown fields with a message naming them."""
+    values = dict(values or {})
+    known = {f.name for f in fields(cls)}
+    unknown = sorted(set(values) - known)
+    if unknown:
+        raise TypeError(f"unknown {cls.__name__} field(s): {', '.join(unknown)}; "
+                        f"known fields: {', '.join(sorted(known))}")
+    return cls(**values)

@@ -1,0 +1,159 @@
+"""A population of K actor-critics with stacked parameters: one batched forward for all tasks.
+
+Architecture (PGMORL's MOPG, tasks.md §7): separate actor and critic MLPs obs → 64 → 64 (tanh),
+orthogonal init with gain √2 and zero bias; critic head Linear(64, m), a vector value with one
+output per objective; actor a diagonal Gaussian whose mean is Linear(64, act) (orthogonal, gain 1)
+and whose log-std is state-independent, learned, initialised to 0.
+
+All parameters of all slots live in one flat (K, P) tensor; each layer is a view of it. The
+optimiser and gradient clipping then work on one tensor, and rollouts and evaluations run the
+same parameters through numpy (no autograd, a fraction of torch's per-call cost on these small
+matrices) through views that share the tensor's memory.
+
+Shapes: K slots, n inputs per slot. obs (K, n, obs_dim), actions (K, n, act_dim),
+log-probabilities (K, n), values (K, n, m).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import torch
+
+__all__ = ["PolicyPopulation", "PARAM_NAMES"]
+
+PARAM_NAMES = ("a_w1", "a_b1", "a_w2", "a_b2", "a_w3", "a_b3", "log_std",
+               "c_w1", "c_b1", "c_w2", "c_b2", "c_w3", "c_b3")
+_LOG_SQRT_2PI = 0.5 * math.log(2 * math.pi)
+
+
+def _orthogonal(fan_in: int, fan_out: int, gain: float, gen: torch.Generator) -> torch.Tensor:
+    """An orthogonal (fan_in, fan_out) matrix scaled by ``gain`` (Saxe et al. 2014), float64."""
+    a = torch.randn(max(fan_in, fan_out), min(fan_in, fan_out), generator=gen,
+                    dtype=torch.float64)
+    q, r = torch.linalg.qr(a)
+    q = q * torch.sign(torch.diagonal(r))  # the unique, uniformly distributed factor
+    return gain * (q if fan_in >= fan_out else q.T)
+
+
+class PolicyPopulation(torch.nn.Module):
+    """K independent Gaussian actor-critics.
+
+    Args:
+        K: slots. obs_dim, act_dim: sizes. m: objectives. hidden: layer width.
+        generator: torch generator for the initialisation. dtype: parameter precision.
+    """
+
+    def __init__(self, K: int, obs_dim: int, act_dim: int, m: int, hidden: int,
+                 generator: torch.Generator, dtype: torch.dtype = torch.float32) -> None:
+        super().__init__()
+        self.K, self.obs_dim, self.act_dim, self.m, self.hidden = K, obs_dim, act_dim, m, hidden
+        self.dtype = dtype
+        o, a, h = obs_dim, act_dim, hidden
+        self.shapes: dict[str, tuple[int, ...]] = {
+            "a_w1": (o, h), "a_b1": (1, h), "a_w2": (h, h), "a_b2": (1, h), "a_w3": (h, a),
+            "a_b3": (1, a), "log_std": (1, a), "c_w1": (o, h), "c_b1": (1, h), "c_w2": (h, h),
+            "c_b2": (1, h), "c_w3": (h, m), "c_b3": (1, m)}
+        self.offsets: dict[str, tuple[int, int]] = {}
+        off = 0
+        for name in PARAM_NAMES:
+            size = math.prod(self.shapes[name])
+            self.offsets[name] = (off, off + size)
+            off += size
+        self.flat = torch.nn.Parameter(torch.zeros(K, off, dtype=dtype))
+        self._np = self.flat.detach().numpy()  # shares memory with the parameter
+        for k in range(K):
+            self.reinitialize(k, generator)
+
+    def view(self, name: str) -> torch.Tensor:
+        """Layer ``name`` of all slots as a (K, ...) view of the flat parameter (autograd-aware)."""
+        lo, hi = self.offsets[name]
+        return self.flat[:, lo:hi].view(self.K, *self.shapes[name])
+
+    def numpy_view(self, name: str) -> np.ndarray:
+        """Layer ``name`` as a numpy view of the current parameters (no autograd)."""
+        lo, hi = self.offsets[name]
+        return self._np[:, lo:hi].reshape(self.K, *self.shapes[name])
+
+    @torch.no_grad()
+    def reinitialize(self, k: int, generator: torch.Generator) -> None:
+        """Give slot k a fresh random policy (PGMORL's initialisation)."""
+        g2 = math.sqrt(2.0)
+        o, a, m, h = self.obs_dim, self.act_dim, self.m, self.hidden
+        self.flat[k] = 0.0
+        for prefix, head, head_gain in (("a", a, 1.0), ("c", m, g2)):
+            for i, (fi, fo, gain) in enumerate(((o, h, g2), (h, h, g2), (h, head, head_gain)), 1):
+                lo, hi = self.offsets[f"{prefix}_w{i}"]
+                self.flat[k, lo:hi] = _orthogonal(fi, fo, gain, generator).reshape(-1).to(
+                    self.dtype)
+
+    # --- torch forward passes (used by the update) ------------------------------------------
+    def _mlp(self, prefix: str, x: torch.Tensor) -> torch.Tensor:
+        v = self.view
+        x = torch.tanh(torch.baddbmm(v(f"{prefix}_b1"), x, v(f"{prefix}_w1")))
+        x = torch.tanh(torch.baddbmm(v(f"{prefix}_b2"), x, v(f"{prefix}_w2")))
+        return torch.baddbmm(v(f"{prefix}_b3"), x, v(f"{prefix}_w3"))
+
+    def mean(self, obs: torch.Tensor) -> torch.Tensor:
+        """Actor mean (K, n, act): the deterministic action of the evaluation protocol."""
+        return self._mlp("a", obs)
+
+    def value(self, obs: torch.Tensor) -> torch.Tensor:
+        """Vector value (K, n, m), in the units of the normalised rewards."""
+        return self._mlp("c", obs)
+
+    def log_prob(self, mean: torch.Tensor, actions: torch.Tensor) -> torch.Tensor:
+        """Diagonal-Gaussian log density of ``actions`` (K, n, act) → (K, n)."""
+        log_std = self.view("log_std")
+        z = (actions - mean) / log_std.exp()
+        return (-0.5 * z * z - log_std - _LOG_SQRT_2PI).sum(-1)
+
+    def entropy(self) -> torch.Tensor:
+        """(K,) entropy of each slot's Gaussian (state-independent)."""
+        return (self.view("log_std")[:, 0] + 0.5 + _LOG_SQRT_2PI).sum(-1)
+
+    # --- numpy forward passes (rollouts and evaluation) -------------------------------------
+    def _mlp_np(self, prefix: str, x: np.ndarray) -> np.ndarray:
+        v = self.numpy_view
+        x = np.tanh(x @ v(f"{prefix}_w1") + v(f"{prefix}_b1"))
+        x = np.tanh(x @ v(f"{prefix}_w2") + v(f"{prefix}_b2"))
+        return x @ v(f"{prefix}_w3") + v(f"{prefix}_b3")
+
+    def mean_np(self, obs: np.ndarray) -> np.ndarray:
+        """:meth:`mean` in numpy, in the parameters' precision."""
+        return self._mlp_np("a", obs.astype(self._np.dtype, copy=False))
+
+    def value_np(self, obs: np.ndarray) -> np.ndarray:
+        """:meth:`value` in numpy."""
+        return self._mlp_np("c", obs.astype(self._np.dtype, copy=False))
+
+    def act_np(self, obs: np.ndarray, rng: np.random.Generator
+               ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Sample actions: (actions (K, n, act), log-probs (K, n), values (K, n, m))."""
+        x = obs.astype(self._np.dtype, copy=False)
+        mean = self._mlp_np("a", x)
+        log_std = self.numpy_view("log_std")
+        noise = rng.standard_normal(mean.shape, dtype=self._np.dtype)
+        actions = mean + noise * np.exp(log_std)
+        log_prob = (-0.5 * noise * noise - log_std - _LOG_SQRT_2PI).sum(-1)
+        return actions, log_prob, self._mlp_np("c", x)
+
+    # --- slots ------------------------------------------------------------------------------
+    @torch.no_grad()
+    def copy_slot(self, src: int, dst: int) -> None:
+        self.flat[dst] = self.flat[src]
+
+    def slot_state(self, k: int) -> dict[str, np.ndarray]:
+        """Slot k's parameters as float64 numpy arrays (no slot axis)."""
+        return {name: self.numpy_view(name)[k].astype(np.float64) for name in PARAM_NAMES}
+
+    @torch.no_grad()
+    def load_slot_state(self, k: int, state: dict[str, np.ndarray]) -> None:
+        for name in PARAM_NAMES:
+            arr = np.asarray(state[name])
+            if arr.shape != self.shapes[name]:
+                raise ValueError(f"parameter {name}: expected shape {self.shapes[name]}, "
+                                 f"got {arr.shape}")
+            lo, hi = self.offsets[name]
+            self.flat[k, lo:hi] = torch.as_tensor(arr.reshape(-1), dtype=self.dtype)

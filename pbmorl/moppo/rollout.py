@@ -1,0 +1,119 @@
+"""Rollouts of all slots at once through the batched simulator.
+
+The simulator holds K × n copies; copies k·n … (k+1)·n − 1 belong to slot k. Each step is one
+normalisation, one batched forward pass of every slot's actor and critic, and one simulator call.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from envs import BatchedEnv
+from pbmorl.moppo.normalize import ObsNormalizer, ReturnNormalizer
+from pbmorl.moppo.policy import PolicyPopulation
+
+__all__ = ["RolloutBuffer", "RolloutCollector", "NonFiniteActionError"]
+
+
+class NonFiniteActionError(FloatingPointError):
+    """A slot's policy produced NaN or infinite actions; ``slots`` lists them."""
+
+    def __init__(self, slots: list[int]) -> None:
+        super().__init__(f"non-finite actions in slot(s) {slots}")
+        self.slots = slots
+
+
+@dataclass
+class RolloutBuffer:
+    """One iteration's transitions. T steps, K slots, n copies per slot, m objectives.
+
+    Attributes:
+        obs: (T, K, n, obs_dim) normalised observations the actions were taken in.
+        actions: (T, K, n, act_dim). log_probs: (T, K, n).
+        values: (T, K, n, m) and next_values: (T, K, n, m) (V of the state each step reached,
+            the final observation where an episode ended).
+        rewards: (T, K, n, m) normalised rewards. raw_rewards: (T, K, n, m) raw objectives.
+        terminated, done: (T, K, n) bool.
+    """
+
+    obs: np.ndarray
+    actions: np.ndarray
+    log_probs: np.ndarray
+    values: np.ndarray
+    next_values: np.ndarray
+    rewards: np.ndarray
+    raw_rewards: np.ndarray
+    terminated: np.ndarray
+    done: np.ndarray
+
+
+class RolloutCollector:
+    """Steps the simulator with the population's stochastic policies.
+
+    Args:
+        sim: a batched env with K × n copies.
+        K, n: slots and copies per slot.
+        obs_norm, ret_norm: the population's normalisers (updated during collection).
+        rng: numpy generator for the action noise.
+    """
+
+    def __init__(self, sim: BatchedEnv, K: int, n: int, obs_norm: ObsNormalizer,
+                 ret_norm: ReturnNormalizer, rng: np.random.Generator) -> None:
+        if sim.num_envs != K * n:
+            raise ValueError(f"simulator has {sim.num_envs} copies, expected K × n = {K * n}")
+        self.sim, self.K, self.n = sim, K, n
+        self.obs_norm, self.ret_norm = obs_norm, ret_norm
+        self.rng = rng
+        self.raw_obs = sim.reset().reshape(K, n, -1)
+        self.obs = obs_norm.normalize(self.raw_obs, update=True)
+        self.episode_returns: list[list[np.ndarray]] = [[] for _ in range(K)]
+
+    def reset_slot(self, k: int) -> None:
+        """Restart slot k's copies (after a clone or re-initialisation)."""
+        ids = np.arange(k * self.n, (k + 1) * self.n)
+        fresh = self.sim.reset_copies(ids)
+        self.raw_obs[k] = fresh
+        self.obs[k] = self.obs_norm.normalize(self.raw_obs, update=False)[k]
+        self.ret_norm.ret[k] = 0.0
+
+    def collect(self, policy: PolicyPopulation, T: int) -> RolloutBuffer:
+        """T steps of every copy."""
+        K, n = self.K, self.n
+        spec = self.sim.spec
+        m, d, a = spec.n_obj, self.sim.obs_dim, spec.act_dim
+        buf = RolloutBuffer(
+            obs=np.zeros((T, K, n, d), np.float32), actions=np.zeros((T, K, n, a), np.float32),
+            log_probs=np.zeros((T, K, n), np.float32), values=np.zeros((T, K, n, m)),
+            next_values=np.zeros((T, K, n, m)), rewards=np.zeros((T, K, n, m)),
+            raw_rewards=np.zeros((T, K, n, m)), terminated=np.zeros((T, K, n), bool),
+            done=np.zeros((T, K, n), bool),
+        )
+        for t in range(T):
+            act_np, logp, value_np = policy.act_np(self.obs, self.rng)
+            finite = np.isfinite(act_np).all(axis=(1, 2))
+            if not finite.all():
+                raise NonFiniteActionError(np.flatnonzero(~finite).tolist())
+            if t > 0:  # V(s_t) is the next value of step t − 1 unless its episode ended there
+                keep = buf.done[t - 1][..., None]
+                buf.next_values[t - 1] = np.where(keep, buf.next_values[t - 1], value_np)
+            buf.obs[t], buf.actions[t] = self.obs, act_np
+            buf.log_probs[t], buf.values[t] = logp, value_np
+            step = self.sim.step(act_np.reshape(K * n, a))
+            raw = step.objectives.reshape(K, n, m)
+            done = step.done.reshape(K, n)
+            buf.raw_rewards[t] = raw
+            buf.rewards[t] = self.ret_norm(raw, done)
+            buf.terminated[t], buf.done[t] = step.terminated.reshape(K, n), done
+            self.raw_obs = step.obs.reshape(K, n, d)
+            self.obs = self.obs_norm.normalize(self.raw_obs, update=True)
+            truncated = (step.truncated & ~step.terminated).reshape(K, n)
+            if truncated.any():  # bootstrap from the state the episode reached
+                final = self.obs_norm.normalize(step.final_obs.reshape(K, n, d), update=False)
+                buf.next_values[t][truncated] = policy.value_np(final)[truncated]
+            for i, ret in zip(step.episodes.index, step.episodes.returns, strict=True):
+                self.episode_returns[i // n].append(ret)
+        last = policy.value_np(self.obs)
+        keep = buf.done[T - 1][..., None]
+        buf.next_values[T - 1] = np.where(keep, buf.next_values[T - 1], last)
+        return buf

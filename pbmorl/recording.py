@@ -1,0 +1,51 @@
+"""Bookkeeping shared by the population-based algorithms: every evaluated policy is recorded and
+offered to the EP, env steps are counted, and a :class:`RunResult` is built at the end (or when a
+run stops early, with everything evaluated so far)."""
+
+from __future__ import annotations
+
+import time
+from dataclasses import asdict, is_dataclass
+from typing import Any
+
+import numpy as np
+
+from pbmorl.archive import ParetoArchive
+from pbmorl.interface import Budget, EvaluatedPoint, RunResult
+
+__all__ = ["RunRecorder"]
+
+
+class RunRecorder:
+    """Collects the evaluated points, the EP and the step counts of one run."""
+
+    def __init__(self, algorithm: str, task_id: str, seed: int, budget: Budget, config: Any,
+                 m: int) -> None:
+        self.algorithm, self.task_id, self.seed, self.budget = algorithm, task_id, seed, budget
+        self.config = asdict(config) if is_dataclass(config) else dict(config or {})
+        self.archive = ParetoArchive(m)
+        self.points: list[EvaluatedPoint] = []
+        self.queries: list[dict[str, Any]] = []
+        self.extra: dict[str, Any] = {}
+        self.train_env_steps = 0
+        self.eval_env_steps = 0
+        self._t0 = time.perf_counter()
+
+    def record(self, objectives: np.ndarray, weights: np.ndarray, iteration: int,
+               eval_env_steps: int) -> None:
+        """Record an evaluation of K slots, (K, m) objectives and weights, after training."""
+        self.eval_env_steps += int(eval_env_steps)
+        for k, (f, w) in enumerate(zip(objectives, weights, strict=True)):
+            self.points.append(EvaluatedPoint(tuple(map(float, f)), tuple(map(float, w)),
+                                              self.train_env_steps, iteration, k))
+        self.archive.offer(objectives, weights)
+
+    def result(self, status: str = "ok", message: str = "") -> RunResult:
+        return RunResult(
+            algorithm=self.algorithm, task_id=self.task_id, seed=self.seed, budget=self.budget,
+            config=self.config, ep_objectives=self.archive.objectives.copy(),
+            ep_weights=self.archive.weights.copy(), points=list(self.points),
+            queries=list(self.queries), train_env_steps=self.train_env_steps,
+            eval_env_steps=self.eval_env_steps, wall_time_s=time.perf_counter() - self._t0,
+            status=status, message=message, extra=dict(self.extra),
+        )
