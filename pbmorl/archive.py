@@ -53,7 +53,8 @@ class ParetoArchive:
     def __len__(self) -> int:
         return len(self.objectives)
 
-    def offer(self, F: np.ndarray, weights: np.ndarray, tags: list[dict] | None = None) -> np.ndarray:
+    def offer(self, F: np.ndarray, weights: np.ndarray,
+              tags: list[dict] | None = None) -> np.ndarray:
         """Offer points F (k, m) trained on ``weights`` (k, m); returns which were admitted."""
         F = np.atleast_2d(np.asarray(F, dtype=np.float64))
         W = np.atleast_2d(np.asarray(weights, dtype=np.float64))

@@ -1,4 +1,6 @@
-"""Speed reports of the suite: ``python -m reproduce.benchmark envs``.
+"""Speed reports of the suite: ``python -m reproduce.benchmark envs|moppo``.
+
+``moppo``: end-to-end training speed of the MOPPO population; see :mod:`reproduce.bench_moppo`.
 
 ``envs``: for each task, the batched simulator's env steps per second (full ``step()``: action
 checks, physics, observations, objectives, auto-reset) beside the physics limit measured in the
@@ -161,11 +163,20 @@ def main(argv: Sequence[str] | None = None) -> int:
     p_env.add_argument("--threads", type=int, default=2, help="physics threads (both sides)")
     p_env.add_argument("--repeats", type=int, default=3, help="timings per measure; best kept")
     p_env.add_argument("--output", default=None, help="also write the JSON lines to this file")
+    p_mo = sub.add_parser("moppo", help="end-to-end MOPPO training speed, 6 tasks")
+    p_mo.add_argument("--tasks", nargs="+", default=["MO-HalfCheetah-v2", "MO-Humanoid-v2"],
+                      metavar="TASK")
+    p_mo.add_argument("--iterations", type=int, default=3, help="timed training iterations")
+    p_mo.add_argument("--threads", type=int, default=2, help="physics and torch threads")
+    p_mo.add_argument("--no-sb3", action="store_true", help="skip the SB3 comparison")
+    p_mo.add_argument("--output", default=None, help="also write the JSON lines to this file")
     args = parser.parse_args(argv)
 
     for task in args.tasks:
         envs.task_spec(task)  # unknown ids fail before any timing
-    for name in ("num_envs", "steps", "threads", "repeats"):
+    numeric = ("num_envs", "steps", "threads", "repeats") if args.what == "envs" else (
+        "iterations", "threads")
+    for name in numeric:
         if getattr(args, name) < 1:
             parser.error(f"--{name.replace('_', '-')} must be >= 1")
     command = "python -m reproduce.benchmark " + " ".join(
@@ -173,8 +184,16 @@ def main(argv: Sequence[str] | None = None) -> int:
     )
     context = {"mujoco": mujoco.__version__, "python": platform.python_version(),
                "machine": platform.machine(), "command": command}
+    if args.what == "envs":
+        records = bench_envs(args.tasks, args.num_envs, args.steps, args.threads, args.repeats)
+    else:
+        from reproduce.bench_moppo import bench_moppo
+
+        if any(envs.task_spec(t).kind != "mujoco" for t in args.tasks):
+            parser.error("moppo: MuJoCo tasks only (the ratio needs a physics limit)")
+        records = bench_moppo(args.tasks, args.iterations, args.threads, sb3=not args.no_sb3)
     lines = []
-    for rec in bench_envs(args.tasks, args.num_envs, args.steps, args.threads, args.repeats):
+    for rec in records:
         line = json.dumps({**rec, **context})
         print(line, flush=True)
         lines.append(line)

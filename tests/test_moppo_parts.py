@@ -133,7 +133,7 @@ def test_batched_adam_equals_torch_adam_per_slot():
     opt = BatchedAdam([p], eps=1e-5)
     ref_opts = [torch.optim.Adam([r], lr=0.01, eps=1e-5) for r in refs]
     opt.steps[1] = 0
-    for it in range(5):
+    for _ in range(5):
         opt.zero_grad()
         ((p - target) ** 3).sum().backward()
         opt.step(lr=0.01)

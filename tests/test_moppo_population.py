@@ -145,7 +145,8 @@ def test_nan_policy_output_names_task_and_iteration():
     p = make()
     with torch.no_grad():
         p.policy.flat[2, :5] = float("nan")
-    with pytest.raises(MOPPODivergedError, match=r"non-finite actions in slot\(s\) \[2\] at iteration 0"):
+    with pytest.raises(MOPPODivergedError,
+                       match=r"non-finite actions in slot\(s\) \[2\] at iteration 0"):
         p.train_iteration()
 
 

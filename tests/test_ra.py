@@ -65,7 +65,8 @@ def test_divergence_stops_the_run_and_keeps_what_was_evaluated(monkeypatch):
         return real_step(self)
 
     monkeypatch.setattr(MOPPO, "step", poisoned)
-    with pytest.raises(RunStoppedError, match="MO-Swimmer-v2.*slot\\(s\\) \\[4\\] at iteration 1") as err:
+    with pytest.raises(RunStoppedError,
+                       match="MO-Swimmer-v2.*slot\\(s\\) \\[4\\] at iteration 1") as err:
         RA().run("MO-Swimmer-v2", Budget(6 * 64 * 3), seed=0, config=TINY, progress=False)
     partial = err.value.result
     assert partial.status == "diverged" and len(partial.points) == 6

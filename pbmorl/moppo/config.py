@@ -83,7 +83,8 @@ class MOPPOConfig:
     def resolve(self, task_id: str) -> MOPPOConfig:
         """This config with the task's defaults filled in, validated."""
         task_spec(task_id)
-        table = {**_GENERIC, **TASK_DEFAULTS.get(task_id, {}), "torch_threads": default_threads()}
+        table = {**_GENERIC, **TASK_DEFAULTS.get(task_id, {}),
+                 "torch_threads": default_threads()}
         filled = {k: table[k] for k, v in asdict(self).items() if v is None and k in table}
         cfg = replace(self, **filled)
         cfg._validate()
@@ -114,7 +115,8 @@ class MOPPOConfig:
             raise ValueError(f"MOPPOConfig.scalarization must be 'ws' or 'tch', "
                              f"got {self.scalarization!r}")
         if self.dtype not in ("float32", "float64"):
-            raise ValueError(f"MOPPOConfig.dtype must be 'float32' or 'float64', got {self.dtype!r}")
+            raise ValueError(f"MOPPOConfig.dtype must be 'float32' or 'float64', "
+                             f"got {self.dtype!r}")
 
     @property
     def batch_size(self) -> int:

@@ -10,6 +10,7 @@ returned separately from training steps.
 from __future__ import annotations
 
 import numpy as np
+
 import envs
 from pbmorl.moppo.normalize import ObsNormalizer
 from pbmorl.moppo.policy import PolicyPopulation

@@ -9,6 +9,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+
 from envs import BatchedEnv
 from pbmorl.moppo.normalize import ObsNormalizer, ReturnNormalizer
 from pbmorl.moppo.policy import PolicyPopulation
@@ -68,6 +69,7 @@ class RolloutCollector:
         self.raw_obs = sim.reset().reshape(K, n, -1)
         self.obs = obs_norm.normalize(self.raw_obs, update=True)
         self.episode_returns: list[list[np.ndarray]] = [[] for _ in range(K)]
+        self.episode_lengths: list[int] = []
 
     def reset_slot(self, k: int) -> None:
         """Restart slot k's copies (after a clone or re-initialisation)."""
@@ -113,6 +115,7 @@ class RolloutCollector:
                 buf.next_values[t][truncated] = policy.value_np(final)[truncated]
             for i, ret in zip(step.episodes.index, step.episodes.returns, strict=True):
                 self.episode_returns[i // n].append(ret)
+            self.episode_lengths.extend(step.episodes.lengths.tolist())
         last = policy.value_np(self.obs)
         keep = buf.done[T - 1][..., None]
         buf.next_values[T - 1] = np.where(keep, buf.next_values[T - 1], last)

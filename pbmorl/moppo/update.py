@@ -76,7 +76,8 @@ def ppo_update(policy: PolicyPopulation, optimizer: BatchedAdam, cfg: MOPPOConfi
             policy_loss = -surr.mean(dim=1)
             v = policy.value(o)
             v_clipped = old_v + (v - old_v).clamp(-clip, clip)
-            value_loss = 0.5 * torch.maximum((v - ret) ** 2, (v_clipped - ret) ** 2).mean(dim=(1, 2))
+            value_loss = 0.5 * torch.maximum((v - ret) ** 2,
+                                             (v_clipped - ret) ** 2).mean(dim=(1, 2))
             entropy = policy.entropy()
             loss = policy_loss + cfg.vf_coef * value_loss - cfg.ent_coef * entropy  # (K,)
             finite = torch.isfinite(loss)
