@@ -32,13 +32,15 @@ class RunRecorder:
         self._t0 = time.perf_counter()
 
     def record(self, objectives: np.ndarray, weights: np.ndarray, iteration: int,
-               eval_env_steps: int) -> None:
-        """Record an evaluation of K slots, (K, m) objectives and weights, after training."""
+               eval_env_steps: int, offer: bool = True) -> None:
+        """Record an evaluation of K slots, (K, m) objectives and weights, after training;
+        ``offer`` the points to the EP too (PBMORL's EP ignores its seeding phase)."""
         self.eval_env_steps += int(eval_env_steps)
         for k, (f, w) in enumerate(zip(objectives, weights, strict=True)):
             self.points.append(EvaluatedPoint(tuple(map(float, f)), tuple(map(float, w)),
                                               self.train_env_steps, iteration, k))
-        self.archive.offer(objectives, weights)
+        if offer:
+            self.archive.offer(objectives, weights)
 
     def result(self, status: str = "ok", message: str = "") -> RunResult:
         return RunResult(

@@ -113,6 +113,7 @@ class MOPPO:
         self.evaluator = Evaluator(task_id, K, self.cfg.eval_episodes or 1,
                                    int(seed) + _EVAL_SEED_OFFSET, eval_options)
         self.last_objectives: np.ndarray | None = None
+        self.scalarization = self.cfg.scalarization  # PBMORL-TCH switches it after seeding
 
     # --- sizes ------------------------------------------------------------------------------
     @property
@@ -129,7 +130,7 @@ class MOPPO:
 
     # --- training ---------------------------------------------------------------------------
     def _advantage_weights(self) -> np.ndarray:
-        if self.cfg.scalarization == "ws" or self.last_objectives is None:
+        if self.scalarization == "ws" or self.last_objectives is None:
             return self.weights
         return tchebycheff_weights(self.weights, self.last_objectives, self.cfg.tch_temperature)
 

@@ -1,0 +1,262 @@
+"""PBMORL (paper Alg. 1): seeding, then rounds of preference elicitation and policy optimisation.
+
+1. **Seeding** (§3.1): Das–Dennis weights (H = 5), one fresh policy each, trained by MOPPO for
+   the seeding share of the budget (Table 4: 5% for MuJoCo, 1% for MMSD).
+2. **Rounds**: the q queries are spread evenly over the rounds after seeding (several per round
+   when there are fewer rounds than queries). A query picks two distinct candidates (the round's
+   policies plus the EP, deduplicated by objective vector) by the acquisition of eq. 2 (a seeded
+   random pair for the first query, and always under ``consultation="random"``), asks the
+   decision maker, and refits the preference model. Preference translation (§3.2.3) then turns
+   the model's predictions on the round's policies into the next tasks; MOPPO trains them for
+   ``iterations_per_round`` iterations, and every evaluated policy is offered to the EP.
+3. **Output**: the EP, the non-dominated set of every policy evaluated after seeding.
+
+Variants are configuration: ``preference_model`` ("gp", "ranksvm" for RSMORL, "linear" for
+WLMORL), ``consultation`` ("random" for RQ3), ``seeding_scalarization="tch"`` for PBMORL-TCH, and
+every hyperparameter the paper varies (κ1/κ2, α, β, η, queries, seeding share).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field, replace
+from typing import Any, Literal
+
+import numpy as np
+from tqdm import tqdm
+
+import envs
+from pbmorl.consult import random_pair, select_pair
+from pbmorl.decision import DecisionMakerStopped, ask
+from pbmorl.interface import Budget, RunResult, RunStoppedError
+from pbmorl.moppo import MOPPO, MOPPOConfig, MOPPODivergedError, config_from_dict
+from pbmorl.preference.gp import PreferenceGP
+from pbmorl.recording import RunRecorder
+from pbmorl.translate import translate
+from pbmorl.weights import das_dennis
+
+__all__ = ["PBMORL", "PBMORLConfig", "query_schedule"]
+
+# Table 4: seeding steps over total steps, per environment family
+_SEEDING_SHARE = {"mujoco": 0.05, "mmsd": 0.01}
+
+
+@dataclass(frozen=True)
+class PBMORLConfig:
+    """PBMORL's settings (defaults: the paper's; method.md).
+
+    Attributes:
+        weight_divisions: H of the seeding weights (5: 6 tasks for m = 2, 21 for m = 3).
+        dense_divisions: H̃ of translation's dense weights (20).
+        seeding_share: share of the budget for seeding; None: Table 4's per environment.
+        n_queries: decision-maker queries q (40).
+        iterations_per_round: MOPPO iterations of one round (st_r).
+        alpha, beta, eta, kappa1: eq. 2's α, translation's β, η and κ1 share (κ2 = 1 − κ1).
+        consultation: "ucb" (eq. 2) or "random".
+        preference_model: "gp", "ranksvm" (RSMORL) or "linear" (WLMORL).
+        gp_lengthscale, gp_outputscale, gp_tie_margin: the GP's kernel and tie margin.
+        seeding_scalarization: "ws" or "tch" (PBMORL-TCH) during seeding.
+        moppo: MOPPO hyperparameters. env_options: options of the task's simulator.
+    """
+
+    weight_divisions: int = 5
+    dense_divisions: int = 20
+    seeding_share: float | None = None
+    n_queries: int = 40
+    iterations_per_round: int = 1
+    alpha: float = 1.0
+    beta: float = 0.1
+    eta: float = 0.2
+    kappa1: float = 0.8
+    consultation: Literal["ucb", "random"] = "ucb"
+    preference_model: Literal["gp", "ranksvm", "linear"] = "gp"
+    gp_lengthscale: float = 0.25
+    gp_outputscale: float = 4.0
+    gp_tie_margin: float = 0.5
+    seeding_scalarization: Literal["ws", "tch"] = "ws"
+    moppo: MOPPOConfig = field(default_factory=MOPPOConfig)
+    env_options: dict[str, Any] = field(default_factory=dict)
+
+    @classmethod
+    def from_dict(cls, d: dict[str, Any] | None) -> PBMORLConfig:
+        d = dict(d or {})
+        if isinstance(d.get("moppo"), dict):
+            d["moppo"] = config_from_dict(MOPPOConfig, d["moppo"])
+        return config_from_dict(cls, d)
+
+    def validate(self) -> None:
+        if self.consultation not in ("ucb", "random"):
+            raise ValueError(f"consultation must be 'ucb' or 'random', got {self.consultation!r}")
+        if self.preference_model not in ("gp", "ranksvm", "linear"):
+            raise ValueError("preference_model must be 'gp', 'ranksvm' or 'linear', got "
+                             f"{self.preference_model!r}")
+        if self.seeding_scalarization not in ("ws", "tch"):
+            raise ValueError("seeding_scalarization must be 'ws' or 'tch'")
+        if self.n_queries < 0 or self.iterations_per_round < 1:
+            raise ValueError("n_queries must be >= 0 and iterations_per_round >= 1")
+        if self.seeding_share is not None and not 0 < self.seeding_share < 1:
+            raise ValueError(f"seeding_share must be in (0, 1), got {self.seeding_share}")
+        if not (self.alpha >= 0 and self.beta >= 0 and 0 < self.eta <= 1
+                and 0 < self.kappa1 <= 1):
+            raise ValueError("need alpha >= 0, beta >= 0, 0 < eta <= 1, 0 < kappa1 <= 1")
+
+
+def query_schedule(n_queries: int, rounds: int) -> np.ndarray:
+    """Queries per round, (rounds,): q spread evenly; round r gets ⌊(r+1)q/R⌋ − ⌊rq/R⌋."""
+    if rounds < 1:
+        raise ValueError("no rounds after seeding: the budget is too small")
+    edges = (np.arange(rounds + 1) * n_queries) // rounds
+    return np.diff(edges)
+
+
+def _make_model(cfg: PBMORLConfig, seed: int):
+    if cfg.preference_model == "gp":
+        return PreferenceGP(cfg.gp_lengthscale, cfg.gp_outputscale, cfg.gp_tie_margin)
+    if cfg.preference_model == "ranksvm":
+        from pbmorl.preference.ranksvm import RankSVM
+        return RankSVM()
+    from pbmorl.preference.linear import LinearWeightPosterior
+    return LinearWeightPosterior(seed=seed)
+
+
+class _PreferenceData:
+    """The queried objective vectors (unique), the comparisons among them, and query counts."""
+
+    def __init__(self) -> None:
+        self.X: list[np.ndarray] = []
+        self.index: dict[tuple[float, ...], int] = {}
+        self.comparisons: list[tuple[int, int, int]] = []
+
+    def key(self, F: np.ndarray) -> tuple[float, ...]:
+        return tuple(float(x) for x in F)
+
+    def add(self, F1: np.ndarray, F2: np.ndarray, outcome: int) -> None:
+        ids = []
+        for F in (F1, F2):
+            k = self.key(F)
+            if k not in self.index:
+                self.index[k] = len(self.X)
+                self.X.append(np.asarray(F, dtype=np.float64))
+            ids.append(self.index[k])
+        self.comparisons.append((ids[0], ids[1], outcome))
+
+    def counts(self, F: np.ndarray) -> np.ndarray:
+        """Times each candidate (rows of F) took part in a query."""
+        per = np.zeros(len(self.X))
+        for i, j, _ in self.comparisons:
+            per[i] += 1
+            per[j] += 1
+        return np.array([per[self.index[self.key(f)]] if self.key(f) in self.index else 0.0
+                         for f in F])
+
+
+class PBMORL:
+    """The method; see the module docstring."""
+
+    name = "PBMORL"
+    config_class = PBMORLConfig
+
+    def run(self, task_id: str, budget: Budget, seed: int, decision_maker: Any = None,
+            config: PBMORLConfig | dict | None = None, progress: bool = True) -> RunResult:
+        cfg = config if isinstance(config, PBMORLConfig) else PBMORLConfig.from_dict(config)
+        cfg.validate()
+        if decision_maker is None:
+            raise ValueError("PBMORL needs a decision maker (e.g. pbmorl.decision.SimulatedDM)")
+        spec = envs.task_spec(task_id)
+        weights = das_dennis(spec.n_obj, cfg.weight_divisions)
+        K = len(weights)
+        moppo_cfg = cfg.moppo.resolve(task_id)
+        per_iteration = K * moppo_cfg.batch_size
+        total = budget.total(K)
+        iterations = total // per_iteration
+        share = cfg.seeding_share if cfg.seeding_share is not None else _SEEDING_SHARE[spec.kind]
+        seeding_iters = max(1, int(np.ceil(share * total / per_iteration - 1e-9)))
+        rounds = (iterations - seeding_iters) // cfg.iterations_per_round
+        if rounds < 1:
+            raise ValueError(
+                f"PBMORL on {task_id}: budget {total} env steps ({iterations} iterations of "
+                f"{per_iteration} steps) leaves no round after {seeding_iters} seeding "
+                f"iteration(s)")
+        schedule = query_schedule(cfg.n_queries, rounds)
+        if schedule.max(initial=0) > K:
+            raise ValueError(
+                f"PBMORL: {cfg.n_queries} queries over {rounds} rounds would need "
+                f"{schedule.max()} queries in one round, more than the {K} policies of a round; "
+                "lower n_queries or raise the budget")
+        trainer = MOPPO(task_id, weights,
+                        replace(moppo_cfg, scalarization=cfg.seeding_scalarization), seed=seed,
+                        total_iterations=seeding_iters + rounds * cfg.iterations_per_round,
+                        env_options=cfg.env_options)
+        rec = RunRecorder(self.name, task_id, seed, budget, cfg, spec.n_obj)
+        rec.extra.update({"seeding_iterations": seeding_iters, "rounds": rounds,
+                          "query_schedule": schedule.tolist(), "predictions": []})
+        rng = np.random.default_rng(np.random.SeedSequence([seed, 7]))
+        data, model = _PreferenceData(), _make_model(cfg, seed)
+        fitted = False
+        bar = tqdm(total=seeding_iters + rounds * cfg.iterations_per_round, disable=not progress,
+                   desc=f"PBMORL {task_id} seed {seed}", unit="it")
+        it = 0
+        F_now = np.zeros((K, spec.n_obj))
+
+        def train(offer: bool) -> None:
+            nonlocal it, F_now
+            step = trainer.step()
+            rec.train_env_steps += step.train_env_steps
+            rec.record(step.objectives, step.weights, it, step.eval_env_steps, offer=offer)
+            F_now = step.objectives
+            it += 1
+            bar.update(1)
+            bar.set_postfix(env_steps=rec.train_env_steps, queries=len(rec.queries),
+                            ep=len(rec.archive))
+
+        try:
+            for _ in range(seeding_iters):
+                train(offer=False)
+            trainer.scalarization = "ws"
+            for r in range(rounds):
+                cand_F = np.concatenate([F_now, rec.archive.objectives])
+                cand_F = np.unique(cand_F, axis=0, return_index=True)
+                cand_F = cand_F[0][np.argsort(cand_F[1])]  # deduplicated, round's policies first
+                for _ in range(int(schedule[r])):
+                    if len(cand_F) < 2:
+                        break
+                    if cfg.consultation == "random" or not fitted:
+                        i, j = random_pair(len(cand_F), rng)
+                    else:
+                        mean, var = model.predict(cand_F)
+                        i, j = select_pair(mean, var, data.counts(cand_F), len(rec.queries),
+                                           cfg.alpha)
+                    answer = ask(decision_maker, cand_F[i], cand_F[j])
+                    data.add(cand_F[i], cand_F[j], int(answer))
+                    rec.queries.append({"round": r, "env_steps": rec.train_env_steps,
+                                        "pair": [cand_F[i].tolist(), cand_F[j].tolist()],
+                                        "answer": int(answer)})
+                    model.fit(np.array(data.X), np.array(data.comparisons))
+                    fitted = True
+                if fitted:
+                    mean, var = model.predict(F_now)
+                else:
+                    mean, var = np.zeros(K), np.ones(K)
+                rec.extra["predictions"].append({"round": r, "env_steps": rec.train_env_steps,
+                                                 "objectives": F_now.tolist(),
+                                                 "mean": mean.tolist(), "var": var.tolist()})
+                self._apply(trainer, translate(mean, var, trainer.weights.copy(), cfg.beta,
+                                               cfg.kappa1, cfg.eta, cfg.dense_divisions, rng))
+                for _ in range(cfg.iterations_per_round):
+                    train(offer=True)
+        except MOPPODivergedError as err:
+            raise RunStoppedError(str(err), rec.result("diverged", str(err))) from err
+        except (DecisionMakerStopped, KeyboardInterrupt) as err:
+            msg = str(err) or type(err).__name__
+            raise RunStoppedError(f"stopped: {msg}", rec.result("interrupted", msg)) from err
+        finally:
+            bar.close()
+        return rec.result()
+
+    @staticmethod
+    def _apply(trainer: MOPPO, tasks: list) -> None:
+        """Exploitation tasks keep their slots; exploration tasks overwrite the others."""
+        keep = {t.source for t in tasks if t.kind == "exploit"}
+        free = [k for k in range(trainer.K) if k not in keep]
+        for task, slot in zip([t for t in tasks if t.kind == "explore"], free, strict=False):
+            trainer.clone(task.source, slot)
+            trainer.set_weight(slot, task.weight)

@@ -1,0 +1,157 @@
+"""Decision makers: the interface a person or a simulation answers through.
+
+A decision maker compares two objective vectors, ``compare(F1, F2)``, and answers
+:class:`Answer.BETTER` (F1 preferred), :class:`Answer.WORSE` (F2 preferred) or
+:class:`Answer.INDIFFERENT`. PBMORL only ever sees these three answers; a simulated DM answers by
+a hidden utility (method.md "Decision makers"), a human through the console here or, later, the
+browser.
+"""
+
+from __future__ import annotations
+
+import sys
+from collections.abc import Callable
+from enum import IntEnum
+from typing import IO, Protocol, runtime_checkable
+
+import numpy as np
+
+__all__ = ["Answer", "DecisionMaker", "SimulatedDM", "ConsoleDM", "DecisionMakerStopped",
+           "prefers_objective", "fuzzy_preference", "ask"]
+
+
+class Answer(IntEnum):
+    """The three answers; the integer value is the comparison outcome of the preference data."""
+
+    BETTER = 1
+    WORSE = -1
+    INDIFFERENT = 0
+
+
+class DecisionMakerStopped(RuntimeError):
+    """The decision maker ended the session (e.g. end of input); the run stops cleanly."""
+
+
+@runtime_checkable
+class DecisionMaker(Protocol):
+    def compare(self, F1: np.ndarray, F2: np.ndarray) -> Answer:
+        """Compare two objective vectors (m,): BETTER if F1 is preferred."""
+        ...
+
+
+def ask(dm: DecisionMaker, F1: np.ndarray, F2: np.ndarray) -> Answer:
+    """Query ``dm`` and check its answer; anything but the three answers is an error."""
+    F1, F2 = np.asarray(F1, dtype=np.float64), np.asarray(F2, dtype=np.float64)
+    if F1.shape != F2.shape or F1.ndim != 1:
+        raise ValueError(f"compare needs two objective vectors of one shape, got {F1.shape}, "
+                         f"{F2.shape}")
+    if not (np.isfinite(F1).all() and np.isfinite(F2).all()):
+        raise ValueError("compare needs finite objective vectors")
+    answer = dm.compare(F1, F2)
+    if isinstance(answer, Answer):
+        return answer
+    if isinstance(answer, int | np.integer) and not isinstance(answer, bool) and answer in (
+            -1, 0, 1):
+        return Answer(int(answer))
+    raise TypeError(f"{type(dm).__name__}.compare returned {answer!r}; expected an Answer "
+                    "(BETTER, WORSE or INDIFFERENT)")
+
+
+def prefers_objective(i: int) -> Callable[[np.ndarray], np.ndarray]:
+    """Utility u(F) = F_i: the DM who prefers objective i (golden hyperplane f_i = g, App. C.5)."""
+    def utility(F: np.ndarray) -> np.ndarray:
+        return np.asarray(F, dtype=np.float64)[..., i]
+    utility.__name__ = f"prefers_f{i + 1}"
+    return utility
+
+
+def fuzzy_preference(weights: np.ndarray) -> Callable[[np.ndarray], np.ndarray]:
+    """Utility u(F) = w·F, e.g. w = (0.7, 0.3): the fuzzy preferences of App. D.5."""
+    w = np.asarray(weights, dtype=np.float64)
+    if w.ndim != 1 or (w < 0).any() or not np.isclose(w.sum(), 1.0):
+        raise ValueError(f"fuzzy preference weights must be non-negative and sum to 1, got {w}")
+
+    def utility(F: np.ndarray) -> np.ndarray:
+        return np.asarray(F, dtype=np.float64) @ w
+    utility.__name__ = f"fuzzy_{'_'.join(f'{x:g}' for x in w)}"
+    return utility
+
+
+class SimulatedDM:
+    """Answers by a hidden utility.
+
+    Indifferent when |u(F1) − u(F2)| ≤ ``tie_margin`` × the spread (max − min) of the utilities of
+    every vector it has been shown; with ``noise`` > 0 each utility is perturbed by
+    N(0, (noise × spread)²) before comparing (probit answer noise, for robustness studies).
+
+    Args:
+        utility: maps (..., m) objective vectors to utilities.
+        tie_margin: relative indifference margin (0 disables indifference).
+        noise: relative answer noise.
+        seed: seeds the noise.
+    """
+
+    def __init__(self, utility: Callable[[np.ndarray], np.ndarray], tie_margin: float = 0.01,
+                 noise: float = 0.0, seed: int = 0) -> None:
+        if tie_margin < 0 or noise < 0:
+            raise ValueError("tie_margin and noise must be >= 0")
+        self.utility, self.tie_margin, self.noise = utility, float(tie_margin), float(noise)
+        self._rng = np.random.default_rng(seed)
+        self._lo, self._hi = np.inf, -np.inf
+        self.n_queries = 0
+
+    def compare(self, F1: np.ndarray, F2: np.ndarray) -> Answer:
+        u1, u2 = float(self.utility(F1)), float(self.utility(F2))
+        self._lo, self._hi = min(self._lo, u1, u2), max(self._hi, u1, u2)
+        spread = self._hi - self._lo
+        self.n_queries += 1
+        if self.noise > 0 and spread > 0:
+            u1 += self._rng.normal(0.0, self.noise * spread)
+            u2 += self._rng.normal(0.0, self.noise * spread)
+        if abs(u1 - u2) <= self.tie_margin * spread:
+            return Answer.INDIFFERENT
+        return Answer.BETTER if u1 > u2 else Answer.WORSE
+
+
+class ConsoleDM:
+    """A person answering at the terminal: shows both vectors, reads 1, 2 or =.
+
+    Malformed input is asked again; end of input raises :class:`DecisionMakerStopped`, which the
+    algorithm turns into a clean stop with everything so far kept.
+
+    Args:
+        names: objective names shown beside the values.
+        stdin, stdout: streams (default the process's).
+    """
+
+    PROMPT = "Which policy do you prefer? [1] first, [2] second, [=] indifferent: "
+
+    def __init__(self, names: tuple[str, ...] | None = None, stdin: IO[str] | None = None,
+                 stdout: IO[str] | None = None) -> None:
+        self.names = names
+        self.stdin, self.stdout = stdin or sys.stdin, stdout or sys.stdout
+        self.n_queries = 0
+
+    def _show(self, label: str, F: np.ndarray) -> str:
+        names = self.names or tuple(f"f{i + 1}" for i in range(len(F)))
+        return f"  policy {label}: " + ", ".join(f"{n} = {v:.4g}"
+                                                  for n, v in zip(names, F, strict=True))
+
+    def compare(self, F1: np.ndarray, F2: np.ndarray) -> Answer:
+        self.n_queries += 1
+        print(f"\nQuery {self.n_queries}", file=self.stdout)
+        print(self._show("1", F1), file=self.stdout)
+        print(self._show("2", F2), file=self.stdout)
+        while True:
+            print(self.PROMPT, end="", file=self.stdout, flush=True)
+            line = self.stdin.readline()
+            if line == "":
+                raise DecisionMakerStopped("end of input at the console")
+            reply = line.strip()
+            if reply == "1":
+                return Answer.BETTER
+            if reply == "2":
+                return Answer.WORSE
+            if reply == "=":
+                return Answer.INDIFFERENT
+            print(f"  please type 1, 2 or = (got {reply!r})", file=self.stdout)

@@ -1,0 +1,1 @@
+"""Preference models: the probit GP (PBMORL), ranking SVM (RSMORL) and linear weights (WLMORL)."""

@@ -1,0 +1,75 @@
+"""Preference translation (paper §3.2.3, steps 1–5): the next round's MOPPO tasks.
+
+1. ψ(π) = μ(π) + β·σ(π) over the round's candidate policies Π_c (σ the predictive std).
+2. The top κ1 policies by ψ are the promising set Π̃, with their weights Ẇ.
+3. A denser Das–Dennis set W̃ (H̃ = 20: 21 weights for m = 2, 231 for m = 3).
+4. Each w̃ ∈ W̃ moves toward its nearest promising weight w^r: w̌ = w̃ + η(w^r − w̃); a convex
+   combination of simplex points, so it stays on the simplex (renormalised against roundoff).
+5. κ1 exploitation tasks (each promising policy with its own weight) and κ2 = |Π_c| − κ1
+   exploration tasks: κ2 biased weights drawn without replacement, each starting from the
+   promising policy whose weight is nearest (the paper's "closest original weight" option).
+
+κ1 = round(κ1_share·|Π_c|) (round half up), kept in [1, |Π_c|].
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from pbmorl.weights import das_dennis
+
+__all__ = ["Task", "promising_count", "biased_weights", "translate"]
+
+
+@dataclass(frozen=True)
+class Task:
+    """One MOPPO task of the next round: start from candidate ``source`` with ``weight``."""
+
+    source: int
+    weight: np.ndarray
+    kind: str  # "exploit" or "explore"
+
+
+def promising_count(n: int, share: float) -> int:
+    """κ1 for |Π_c| = n candidates and a share in (0, 1]."""
+    if not 0.0 < share <= 1.0:
+        raise ValueError(f"kappa1 share must be in (0, 1], got {share}")
+    return int(min(n, max(1, np.floor(share * n + 0.5))))
+
+
+def biased_weights(dense: np.ndarray, promising: np.ndarray, eta: float) -> np.ndarray:
+    """Step 4: each dense weight (N, m) moved toward its nearest promising weight (k, m)."""
+    if not 0.0 < eta <= 1.0:
+        raise ValueError(f"eta must be in (0, 1], got {eta}")
+    d = np.linalg.norm(dense[:, None, :] - promising[None, :, :], axis=2)
+    nearest = promising[np.argmin(d, axis=1)]
+    w = dense + eta * (nearest - dense)
+    return w / w.sum(axis=1, keepdims=True)
+
+
+def translate(mean: np.ndarray, var: np.ndarray, weights: np.ndarray, beta: float,
+              kappa1_share: float, eta: float, dense_divisions: int,
+              rng: np.random.Generator) -> list[Task]:
+    """Tasks for the next round from the predictions (n,) on the candidates and their weights
+    (n, m). Exploitation tasks come first, in decreasing ψ."""
+    mean, var = np.asarray(mean, dtype=np.float64), np.asarray(var, dtype=np.float64)
+    weights = np.asarray(weights, dtype=np.float64)
+    n, m = weights.shape
+    if mean.shape != (n,) or var.shape != (n,):
+        raise ValueError("mean and var must have one entry per candidate")
+    psi = mean + beta * np.sqrt(np.maximum(var, 0.0))
+    k1 = promising_count(n, kappa1_share)
+    order = np.argsort(-psi, kind="stable")
+    top = order[:k1]
+    tasks = [Task(int(i), weights[i].copy(), "exploit") for i in top]
+    k2 = n - k1
+    if k2:
+        dense = das_dennis(m, dense_divisions)
+        biased = biased_weights(dense, weights[top], eta)
+        picks = rng.choice(len(biased), size=min(k2, len(biased)), replace=False)
+        for w in biased[picks]:
+            near = top[int(np.argmin(np.linalg.norm(weights[top] - w, axis=1)))]
+            tasks.append(Task(int(near), w, "explore"))
+    return tasks
