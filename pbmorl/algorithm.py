@@ -29,7 +29,7 @@ from pbmorl.consult import random_pair, select_pair
 from pbmorl.decision import DecisionMakerStopped, ask
 from pbmorl.interface import Budget, RunResult, RunStoppedError
 from pbmorl.moppo import MOPPO, MOPPOConfig, MOPPODivergedError, config_from_dict
-from pbmorl.preference.gp import PreferenceGP
+from pbmorl.preference.gp import EvidenceSelectedGP, PreferenceGP
 from pbmorl.recording import RunRecorder
 from pbmorl.translate import translate
 from pbmorl.weights import das_dennis
@@ -54,6 +54,8 @@ class PBMORLConfig:
         consultation: "ucb" (eq. 2) or "random".
         preference_model: "gp", "ranksvm" (RSMORL) or "linear" (WLMORL).
         gp_lengthscale, gp_outputscale, gp_tie_margin: the GP's kernel and tie margin.
+        gp_hyperparameters: "fixed" (the two above) or "evidence" (re-chosen by the Laplace
+            evidence over a grid at every fit).
         seeding_scalarization: "ws" or "tch" (PBMORL-TCH) during seeding.
         moppo: MOPPO hyperparameters. env_options: options of the task's simulator.
     """
@@ -72,6 +74,7 @@ class PBMORLConfig:
     gp_lengthscale: float = 0.25
     gp_outputscale: float = 4.0
     gp_tie_margin: float = 0.5
+    gp_hyperparameters: Literal["fixed", "evidence"] = "fixed"
     seeding_scalarization: Literal["ws", "tch"] = "ws"
     moppo: MOPPOConfig = field(default_factory=MOPPOConfig)
     env_options: dict[str, Any] = field(default_factory=dict)
@@ -89,6 +92,8 @@ class PBMORLConfig:
         if self.preference_model not in ("gp", "ranksvm", "linear"):
             raise ValueError("preference_model must be 'gp', 'ranksvm' or 'linear', got "
                              f"{self.preference_model!r}")
+        if self.gp_hyperparameters not in ("fixed", "evidence"):
+            raise ValueError("gp_hyperparameters must be 'fixed' or 'evidence'")
         if self.seeding_scalarization not in ("ws", "tch"):
             raise ValueError("seeding_scalarization must be 'ws' or 'tch'")
         if self.n_queries < 0 or self.iterations_per_round < 1:
@@ -110,6 +115,8 @@ def query_schedule(n_queries: int, rounds: int) -> np.ndarray:
 
 def _make_model(cfg: PBMORLConfig, seed: int):
     if cfg.preference_model == "gp":
+        if cfg.gp_hyperparameters == "evidence":
+            return EvidenceSelectedGP(tie_margin=cfg.gp_tie_margin)
         return PreferenceGP(cfg.gp_lengthscale, cfg.gp_outputscale, cfg.gp_tie_margin)
     if cfg.preference_model == "ranksvm":
         from pbmorl.preference.ranksvm import RankSVM

@@ -1,6 +1,7 @@
-"""Speed reports of the suite: ``python -m reproduce.benchmark envs|moppo``.
+"""Speed reports of the suite: ``python -m reproduce.benchmark envs|moppo|gp``.
 
 ``moppo``: end-to-end training speed of the MOPPO population; see :mod:`reproduce.bench_moppo`.
+``gp``: the preference GP against BoTorch's PairwiseGP; see :mod:`reproduce.bench_gp`.
 
 ``envs``: for each task, the batched simulator's env steps per second (full ``step()``: action
 checks, physics, observations, objectives, auto-reset) beside the physics limit measured in the
@@ -170,12 +171,15 @@ def main(argv: Sequence[str] | None = None) -> int:
     p_mo.add_argument("--threads", type=int, default=2, help="physics and torch threads")
     p_mo.add_argument("--no-sb3", action="store_true", help="skip the SB3 comparison")
     p_mo.add_argument("--output", default=None, help="also write the JSON lines to this file")
+    p_gp = sub.add_parser("gp", help="preference GP fit + predict, ours vs BoTorch")
+    p_gp.add_argument("--repeats", type=int, default=20)
+    p_gp.add_argument("--output", default=None, help="also write the JSON line to this file")
     args = parser.parse_args(argv)
 
-    for task in args.tasks:
+    for task in getattr(args, "tasks", []):
         envs.task_spec(task)  # unknown ids fail before any timing
-    numeric = ("num_envs", "steps", "threads", "repeats") if args.what == "envs" else (
-        "iterations", "threads")
+    numeric = {"envs": ("num_envs", "steps", "threads", "repeats"),
+               "moppo": ("iterations", "threads"), "gp": ("repeats",)}[args.what]
     for name in numeric:
         if getattr(args, name) < 1:
             parser.error(f"--{name.replace('_', '-')} must be >= 1")
@@ -186,6 +190,10 @@ def main(argv: Sequence[str] | None = None) -> int:
                "machine": platform.machine(), "command": command}
     if args.what == "envs":
         records = bench_envs(args.tasks, args.num_envs, args.steps, args.threads, args.repeats)
+    elif args.what == "gp":
+        from reproduce.bench_gp import bench_gp
+
+        records = [bench_gp(args.repeats)]
     else:
         from reproduce.bench_moppo import bench_moppo
 

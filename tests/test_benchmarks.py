@@ -42,3 +42,16 @@ def test_benchmark_cli_prints_json_lines(capsys, tmp_path):
 def test_benchmark_cli_rejects_unknown_task():
     with pytest.raises(Exception, match="unknown task id"):
         benchmark.main(["envs", "--tasks", "MO-Nope-v0"])
+
+
+def test_preference_gp_fit_predict_speed(benchmark):
+    from pbmorl.preference.gp import PreferenceGP
+    from reproduce.bench_gp import problem
+
+    X, C, Xq = problem()
+
+    def fit_predict():
+        return PreferenceGP(normalize=False).fit(X, C).predict(Xq)
+
+    mean, var = benchmark(fit_predict)
+    assert mean.shape == (200,) and (var >= 0).all()

@@ -153,4 +153,31 @@ def test_agrees_with_botorch_pairwise_gp_on_tie_free_data():
     )
     model.eval()
     utilities = model.utility.detach().numpy()
-    np.testing.assert_allclose(ours.map_utilities, utilities, atol=2e-3)
+    # measured: 1.3e-6 on u*, 8e-7 on the mean, 2e-7 on the variance (both add jitter 1e-6)
+    np.testing.assert_allclose(ours.map_utilities, utilities, atol=1e-4)
+    Xq = rng.uniform(size=(6, 2))
+    mean, var = ours.predict(Xq)
+    post = model.posterior(torch.tensor(Xq, dtype=torch.float64))
+    np.testing.assert_allclose(mean, post.mean.detach().numpy().ravel(), atol=1e-4)
+    np.testing.assert_allclose(var, post.variance.detach().numpy().ravel(), atol=1e-4)
+
+
+def test_laplace_evidence_formula_and_selection():
+    rng = np.random.default_rng(4)
+    X = rng.uniform(size=(9, 2))
+    u = X[:, 0]
+    C = np.array([[i, j, 1 if u[i] > u[j] else -1] for i in range(9) for j in range(i + 1, 9)
+                  if (i + j) % 2])
+    gp = PreferenceGP(lengthscale=0.5, outputscale=2.0, tie_margin=0.0, normalize=False).fit(X, C)
+    # independent form: −½ log|K| − ½ log|K⁻¹ + Λ| instead of −½ log|I + KΛ|
+    K, W, us = gp._K, gp._W, gp.map_utilities
+    ll = sum(np.log(norm.cdf((us[a] - us[b]) * o / np.sqrt(2))) for a, b, o in C)
+    expect = (ll - 0.5 * us @ np.linalg.solve(K, us) - 0.5 * np.linalg.slogdet(K)[1]
+              - 0.5 * np.linalg.slogdet(np.linalg.inv(K) + W)[1])
+    assert gp.log_evidence() == pytest.approx(expect, rel=1e-6)
+    grid = {(ell, s2): PreferenceGP(lengthscale=ell, outputscale=s2, tie_margin=0.0,
+                                    normalize=False).fit(X, C).log_evidence()
+            for ell in (0.1, 0.5) for s2 in (1.0, 8.0)}
+    best = PreferenceGP.by_evidence(X, C, (0.1, 0.5), (1.0, 8.0), tie_margin=0.0,
+                                    normalize=False)
+    assert (best.lengthscale, best.outputscale) == max(grid, key=grid.get)

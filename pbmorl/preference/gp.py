@@ -25,7 +25,7 @@ import numpy as np
 from scipy.linalg import cho_factor, cho_solve, lu_factor, lu_solve
 from scipy.special import log_ndtr
 
-__all__ = ["PreferenceGP", "check_comparisons"]
+__all__ = ["PreferenceGP", "EvidenceSelectedGP", "check_comparisons"]
 
 _SQRT2 = np.sqrt(2.0)
 _LOG_SQRT_2PI = 0.5 * np.log(2.0 * np.pi)
@@ -111,7 +111,8 @@ class PreferenceGP:
 
     # --- likelihood -------------------------------------------------------------------------
     def _terms(self, u: np.ndarray) -> tuple[float, np.ndarray, np.ndarray]:
-        """(log-likelihood, d/dΔ, d²/dΔ²) per comparison, Δ = u_winner − u_loser (ties: u_i − u_j)."""
+        """(log-likelihood, d/dΔ, d²/dΔ²) per comparison; Δ = u_winner − u_loser, for ties
+        u_i − u_j."""
         delta = u[self._a] - u[self._b]
         d = self.tie_margin
         ll = np.zeros_like(delta)
@@ -207,6 +208,30 @@ class PreferenceGP:
         self._fitted = True
         return self
 
+    def log_evidence(self) -> float:
+        """Laplace approximation of log p(D) at the fitted hyperparameters (Rasmussen & Williams
+        2006, eq. 3.32): log p(D|u*) − ½ u*ᵀK⁻¹u* − ½ log det(I + KΛ)."""
+        self._check_fitted()
+        ll = self._terms(self._u)[0]
+        sign, logdet = np.linalg.slogdet(np.eye(self._n) + self._K @ self._W)
+        return float(ll - 0.5 * self._u @ self._alpha - 0.5 * logdet)
+
+    @classmethod
+    def by_evidence(cls, X: np.ndarray, comparisons: np.ndarray,
+                    lengthscales: tuple[float, ...] = (0.1, 0.25, 0.5, 1.0),
+                    outputscales: tuple[float, ...] = (1.0, 4.0, 16.0),
+                    **kwargs: float) -> PreferenceGP:
+        """The model of highest Laplace evidence over a grid of kernel hyperparameters, fitted."""
+        best, best_ev = None, -np.inf
+        for ell in lengthscales:
+            for s2 in outputscales:
+                gp = cls(lengthscale=ell, outputscale=s2, **kwargs).fit(X, comparisons)
+                ev = gp.log_evidence()
+                if ev > best_ev:
+                    best, best_ev = gp, ev
+        assert best is not None
+        return best
+
     @property
     def map_utilities(self) -> np.ndarray:
         """The MAP utilities u* at the fitted points, (n,)."""
@@ -229,3 +254,21 @@ class PreferenceGP:
         mean = Kq @ self._alpha
         var = self.outputscale - np.einsum("qn,nm,qm->q", Kq, self._M, Kq)
         return mean, np.maximum(var, 0.0)
+
+
+class EvidenceSelectedGP:
+    """A :class:`PreferenceGP` whose kernel hyperparameters are re-chosen by the Laplace evidence
+    (:meth:`PreferenceGP.by_evidence`) at every fit; same ``fit``/``predict`` protocol."""
+
+    def __init__(self, **kwargs: float) -> None:
+        self.kwargs = kwargs
+        self.model: PreferenceGP | None = None
+
+    def fit(self, X: np.ndarray, comparisons: np.ndarray) -> EvidenceSelectedGP:
+        self.model = PreferenceGP.by_evidence(X, comparisons, **self.kwargs)
+        return self
+
+    def predict(self, Xq: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        if self.model is None:
+            raise RuntimeError("EvidenceSelectedGP: call fit() first")
+        return self.model.predict(Xq)
