@@ -153,7 +153,7 @@ class MOIA:
         X, F = _truncate(X[keep], F[keep], cfg.n_archive)
         hv_history = []
         generations = (total - rec.train_env_steps) // (cfg.n_clones * T)
-        for gen in tqdm(range(generations), desc=f"MOIA {task_id} seed {seed}",
+        for _ in tqdm(range(generations), desc=f"MOIA {task_id} seed {seed}",
                         disable=not progress, unit="gen"):
             d = _finite_boundary(crowding_distance(F))
             active = np.argsort(-d, kind="stable")[:cfg.n_active]
