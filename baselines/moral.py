@@ -1,0 +1,185 @@
+"""MORAL-style preference learning of a scalarisation (Peschl, Zgonnikov, Oliehoek & Siebert,
+AAMAS 2022), as baselines.md §3 specifies it for a shared MOPPO core.
+
+- One policy (a single MOPPO slot) trained on the scalar reward w̄·r, where w̄ is the posterior
+  mean of linear weights normalised onto the simplex; the per-objective reward normalisation of
+  MOPPO is applied before the weighting.
+- Posterior over w on the positive part of the unit ball (uniform prior), with the Bradley–Terry
+  likelihood σ(w·Δ̂) of an answer "a ≻ b" for the return difference Δ̂ = (F_a − F_b)/scale
+  (scale: the per-objective range of the training returns seen so far), sampled by
+  Metropolis–Hastings (Gaussian proposal, covariance ``proposal_var``·I, ``warmup`` then
+  ``n_samples`` kept). Indifferent answers carry no Bradley–Terry information and are dropped.
+- Queries: ``n_queries`` (40, as PBMORL) at the fixed schedule k·budget/(q + 2), k = 1..q. Each
+  query compares two episodes of the most recent rollout, the pair that maximises the expected
+  volume removal min(E_w[1 − σ(w·Δ̂)], E_w[1 − σ(−w·Δ̂)]).
+- Output Π: the EP of every evaluation of the policy (after every iteration).
+
+Simplified relative to MORAL: no AIRL reward learning (the environment supplies the objective
+vector), Bradley–Terry rather than the code's min(1, exp(·)) likelihood (the PBMORL paper's
+description), 2,000 posterior samples instead of 10,000, MOPPO instead of MORAL's PPO settings.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from scipy.special import log_expit
+from tqdm import tqdm
+
+import envs
+from pbmorl.decision import Answer, DecisionMakerStopped, ask
+from pbmorl.interface import Budget, RunResult, RunStoppedError
+from pbmorl.moppo import MOPPO, MOPPOConfig, MOPPODivergedError, config_from_dict
+from pbmorl.recording import RunRecorder
+
+__all__ = ["MORAL", "MORALConfig", "BradleyTerryPosterior"]
+
+
+class BradleyTerryPosterior:
+    """Samples of linear weights w ≥ 0, ‖w‖ ≤ 1, given answers on return differences.
+
+    Args:
+        m: objectives. n_samples, warmup: MH samples kept and discarded. proposal_var: the
+            Gaussian proposal's variance per coordinate. seed: the sampler's seed.
+    """
+
+    def __init__(self, m: int, n_samples: int = 2000, warmup: int = 1000,
+                 proposal_var: float = 1.0, seed: int = 0) -> None:
+        self.m, self.n_samples, self.warmup = m, n_samples, warmup
+        self.proposal_std = float(np.sqrt(proposal_var))
+        self.rng = np.random.default_rng(seed)
+        self.deltas = np.zeros((0, m))
+        self.samples = self._prior_samples(n_samples)
+
+    def _prior_samples(self, n: int) -> np.ndarray:
+        """Uniform on the positive part of the unit ball: |Gaussian| direction, radius U^(1/m)."""
+        g = np.abs(self.rng.normal(size=(n, self.m)))
+        g /= np.linalg.norm(g, axis=1, keepdims=True)
+        return g * self.rng.random((n, 1)) ** (1.0 / self.m)
+
+    def _log_post(self, w: np.ndarray) -> float:
+        if (w < 0).any() or w @ w > 1.0:
+            return -np.inf
+        return float(log_expit(self.deltas @ w).sum())
+
+    def update(self, delta: np.ndarray) -> None:
+        """Add one answer as the winner-minus-loser difference Δ̂ (m,), then resample."""
+        self.deltas = np.vstack([self.deltas, delta])
+        w = self.samples.mean(axis=0)
+        lp = self._log_post(w)
+        out = np.empty((self.n_samples, self.m))
+        for t in range(self.warmup + self.n_samples):
+            prop = w + self.proposal_std * self.rng.normal(size=self.m)
+            lp_prop = self._log_post(prop)
+            if np.log(self.rng.random()) < lp_prop - lp:  # symmetric proposal
+                w, lp = prop, lp_prop
+            if t >= self.warmup:
+                out[t - self.warmup] = w
+        self.samples = out
+
+    def mean_weight(self) -> np.ndarray:
+        """The posterior mean normalised onto the simplex (the training weight w̄)."""
+        w = np.maximum(self.samples.mean(axis=0), 1e-12)
+        return w / w.sum()
+
+    def volume_removal(self, deltas: np.ndarray) -> np.ndarray:
+        """min(E[1 − σ(w·Δ)], E[1 − σ(−w·Δ)]) for each candidate difference, (p,)."""
+        z = deltas @ self.samples.T  # (p, S)
+        p = 1.0 / (1.0 + np.exp(-z))
+        return np.minimum((1.0 - p).mean(axis=1), p.mean(axis=1))
+
+
+@dataclass(frozen=True)
+class MORALConfig:
+    """Attributes: queries; posterior sampler settings; episodes a query may pick from; MOPPO;
+    simulator options."""
+
+    n_queries: int = 40
+    n_samples: int = 2000
+    warmup: int = 1000
+    proposal_var: float = 1.0
+    recent_episodes: int = 20
+    moppo: MOPPOConfig = field(default_factory=MOPPOConfig)
+    env_options: dict[str, Any] = field(default_factory=dict)
+
+    @classmethod
+    def from_dict(cls, d: dict[str, Any] | None) -> MORALConfig:
+        d = dict(d or {})
+        if isinstance(d.get("moppo"), dict):
+            d["moppo"] = config_from_dict(MOPPOConfig, d["moppo"])
+        return config_from_dict(cls, d)
+
+
+class MORAL:
+    """The MORAL-style baseline; see the module docstring."""
+
+    name = "MORAL"
+    config_class = MORALConfig
+
+    def run(self, task_id: str, budget: Budget, seed: int, decision_maker: Any = None,
+            config: MORALConfig | dict | None = None, progress: bool = True) -> RunResult:
+        cfg = config if isinstance(config, MORALConfig) else MORALConfig.from_dict(config)
+        if decision_maker is None:
+            raise ValueError("MORAL needs a decision maker (e.g. pbmorl.decision.SimulatedDM)")
+        spec = envs.task_spec(task_id)
+        m = spec.n_obj
+        moppo_cfg = cfg.moppo.resolve(task_id)
+        total = budget.total(1)
+        iterations = total // moppo_cfg.batch_size
+        if iterations < 1:
+            raise ValueError(f"MORAL on {task_id}: budget {total} is smaller than one rollout "
+                             f"({moppo_cfg.batch_size} steps)")
+        posterior = BradleyTerryPosterior(m, cfg.n_samples, cfg.warmup, cfg.proposal_var, seed)
+        trainer = MOPPO(task_id, posterior.mean_weight()[None], moppo_cfg, seed=seed,
+                        total_iterations=iterations, env_options=cfg.env_options)
+        rec = RunRecorder(self.name, task_id, seed, budget, cfg, m)
+        schedule = [k * total // (cfg.n_queries + 2) for k in range(1, cfg.n_queries + 1)]
+        rng = np.random.default_rng(np.random.SeedSequence([seed, 11]))
+        lo, hi = np.full(m, np.inf), np.full(m, -np.inf)
+        rec.extra["weights"] = []
+        try:
+            for it in tqdm(range(iterations), desc=f"MORAL {task_id} seed {seed}",
+                           disable=not progress, unit="it"):
+                seen = len(trainer.collector.episode_returns[0])
+                step = trainer.step()
+                rec.train_env_steps += step.train_env_steps
+                rec.record(step.objectives, step.weights, it, step.eval_env_steps)
+                episodes = trainer.collector.episode_returns[0]
+                new = episodes[seen:]
+                if new:  # the scale: the range of every training return seen so far
+                    lo = np.minimum(lo, np.min(new, axis=0))
+                    hi = np.maximum(hi, np.max(new, axis=0))
+                # candidates: this rollout's episodes, or the latest ones if it ended fewer than 2
+                pool = new if len(new) >= 2 else episodes
+                recent = np.array(pool[-cfg.recent_episodes:]).reshape(-1, m)
+                while schedule and schedule[0] <= rec.train_env_steps and len(recent) >= 2:
+                    schedule.pop(0)
+                    scale = np.where(hi > lo, hi - lo, 1.0)
+                    i, j = self._pick(recent, scale, posterior, rng)
+                    answer = ask(decision_maker, recent[i], recent[j])
+                    rec.queries.append({"iteration": it, "env_steps": rec.train_env_steps,
+                                        "pair": [recent[i].tolist(), recent[j].tolist()],
+                                        "answer": int(answer)})
+                    if answer != Answer.INDIFFERENT:
+                        win, lose = (i, j) if answer == Answer.BETTER else (j, i)
+                        posterior.update((recent[win] - recent[lose]) / scale)
+                        trainer.set_weight(0, posterior.mean_weight())
+                rec.extra["weights"].append(trainer.weights[0].tolist())
+        except MOPPODivergedError as err:
+            raise RunStoppedError(str(err), rec.result("diverged", str(err))) from err
+        except (DecisionMakerStopped, KeyboardInterrupt) as err:
+            msg = str(err) or type(err).__name__
+            raise RunStoppedError(f"stopped: {msg}", rec.result("interrupted", msg)) from err
+        return rec.result()
+
+    @staticmethod
+    def _pick(recent: np.ndarray, scale: np.ndarray, posterior: BradleyTerryPosterior,
+              rng: np.random.Generator) -> tuple[int, int]:
+        """The pair of recent episodes with the largest expected volume removal (ties: random)."""
+        ii, jj = np.triu_indices(len(recent), k=1)
+        score = posterior.volume_removal((recent[ii] - recent[jj]) / scale)
+        best = np.flatnonzero(score >= score.max() - 1e-12)
+        k = int(rng.choice(best))
+        return int(ii[k]), int(jj[k])
