@@ -4,7 +4,9 @@ One MOPPO learner per weight of a fixed, evenly spread Das–Dennis grid (H = 5:
 m = 2, 21 for m = 3, as PBMORL seeds), each on its own weight for the whole budget with an equal
 share of it, no weight adaptation and no sharing between learners. Every evaluated policy (after
 every iteration of every learner) is offered to the external Pareto archive, whose final
-contents are the output set Π. It uses no decision maker (a-posteriori method).
+contents are the output set Π; like PBMORL's (method.md), and unlike PGMORL's, the archive keeps
+points with a negative component, so the two are scored on the same footing. It uses no
+decision maker (a-posteriori method).
 
 Simplified relative to Parisi et al.: the policy-gradient learner is PGMORL's MOPPO rather than
 episodic REINFORCE with normalised per-objective gradients, as in PGMORL's own RA baseline.
@@ -68,7 +70,7 @@ class RA:
                 f"{moppo_cfg.num_envs} envs × {moppo_cfg.num_steps} steps)")
         trainer = MOPPO(task_id, weights, moppo_cfg, seed=seed, total_iterations=iterations,
                         env_options=cfg.env_options)
-        rec = RunRecorder(self.name, task_id, seed, budget, cfg, spec.n_obj)
+        rec = RunRecorder(self.name, task_id, seed, budget, cfg, spec.n_obj, allow_negative=True)
         bar = tqdm(range(iterations), desc=f"RA {task_id} seed {seed}", disable=not progress,
                    unit="it")
         for it in bar:

@@ -9,7 +9,12 @@
    decision maker, and refits the preference model. Preference translation (§3.2.3) then turns
    the model's predictions on the round's policies into the next tasks; MOPPO trains them for
    ``iterations_per_round`` iterations, and every evaluated policy is offered to the EP.
-3. **Output**: the EP, the non-dominated set of every policy evaluated after seeding.
+   As in Alg. 1, translation follows elicitation, so it runs only in rounds with a query; the
+   other rounds keep training the current tasks. ñ_π of eq. 2 counts queries per policy, a slot
+   being one policy from its creation until a clone overwrites it. The GP's inputs are
+   normalised by the bounds of every objective vector evaluated so far (method.md).
+3. **Output**: the EP, the non-dominated set of every policy evaluated from the end of seeding on
+   (the policies seeding ends with included), negative components kept.
 
 Variants are configuration: ``preference_model`` ("gp", "ranksvm" for RSMORL, "linear" for
 WLMORL), ``consultation`` ("random" for RQ3), ``seeding_scalarization="tch"`` for PBMORL-TCH, and
@@ -126,34 +131,30 @@ def _make_model(cfg: PBMORLConfig, seed: int):
 
 
 class _PreferenceData:
-    """The queried objective vectors (unique), the comparisons among them, and query counts."""
+    """The queried objective vectors (unique: the GP's inputs), the comparisons among them, and
+    how often each policy (a slot's lineage, see ``lineage``) was queried."""
 
     def __init__(self) -> None:
         self.X: list[np.ndarray] = []
         self.index: dict[tuple[float, ...], int] = {}
         self.comparisons: list[tuple[int, int, int]] = []
+        self.queried: dict[int, int] = {}
 
-    def key(self, F: np.ndarray) -> tuple[float, ...]:
-        return tuple(float(x) for x in F)
-
-    def add(self, F1: np.ndarray, F2: np.ndarray, outcome: int) -> None:
+    def add(self, F1: np.ndarray, F2: np.ndarray, outcome: int, p1: int, p2: int) -> None:
         ids = []
         for F in (F1, F2):
-            k = self.key(F)
+            k = tuple(float(x) for x in F)
             if k not in self.index:
                 self.index[k] = len(self.X)
                 self.X.append(np.asarray(F, dtype=np.float64))
             ids.append(self.index[k])
         self.comparisons.append((ids[0], ids[1], outcome))
+        for p in (p1, p2):
+            self.queried[int(p)] = self.queried.get(int(p), 0) + 1
 
-    def counts(self, F: np.ndarray) -> np.ndarray:
-        """Times each candidate (rows of F) took part in a query."""
-        per = np.zeros(len(self.X))
-        for i, j, _ in self.comparisons:
-            per[i] += 1
-            per[j] += 1
-        return np.array([per[self.index[self.key(f)]] if self.key(f) in self.index else 0.0
-                         for f in F])
+    def counts(self, policies: np.ndarray) -> np.ndarray:
+        """ñ_π: times each candidate policy took part in a query."""
+        return np.array([self.queried.get(int(p), 0) for p in policies], dtype=float)
 
 
 class PBMORL:
@@ -193,7 +194,9 @@ class PBMORL:
                         replace(moppo_cfg, scalarization=cfg.seeding_scalarization), seed=seed,
                         total_iterations=seeding_iters + rounds * cfg.iterations_per_round,
                         env_options=cfg.env_options)
-        rec = RunRecorder(self.name, task_id, seed, budget, cfg, spec.n_obj)
+        # the EP keeps points with a negative component (method.md: PGMORL's dropping of them is
+        # a defect of the reference code not to reproduce)
+        rec = RunRecorder(self.name, task_id, seed, budget, cfg, spec.n_obj, allow_negative=True)
         rec.extra.update({"seeding_iterations": seeding_iters, "rounds": rounds,
                           "query_schedule": schedule.tolist(), "predictions": []})
         rng = np.random.default_rng(np.random.SeedSequence([seed, 7]))
@@ -203,26 +206,37 @@ class PBMORL:
                    desc=f"PBMORL {task_id} seed {seed}", unit="it")
         it = 0
         F_now = np.zeros((K, spec.n_obj))
+        lineage = np.arange(K)  # a slot is one policy until a clone overwrites it
+        next_id = K
+        seen_lo = np.full(spec.n_obj, np.inf)
+        seen_hi = np.full(spec.n_obj, -np.inf)
 
         def train(offer: bool) -> None:
-            nonlocal it, F_now
+            nonlocal it, F_now, seen_lo, seen_hi
             step = trainer.step()
             rec.train_env_steps += step.train_env_steps
-            rec.record(step.objectives, step.weights, it, step.eval_env_steps, offer=offer)
+            rec.record(step.objectives, step.weights, it, step.eval_env_steps, offer=offer,
+                       tags=[{"policy": int(p)} for p in lineage])
             F_now = step.objectives
+            seen_lo = np.minimum(seen_lo, F_now.min(axis=0))
+            seen_hi = np.maximum(seen_hi, F_now.max(axis=0))
             it += 1
             bar.update(1)
             bar.set_postfix(env_steps=rec.train_env_steps, queries=len(rec.queries),
                             ep=len(rec.archive))
 
         try:
-            for _ in range(seeding_iters):
-                train(offer=False)
+            for s_it in range(seeding_iters):
+                # the policies seeding ends with are the first candidates: the EP starts there
+                train(offer=s_it == seeding_iters - 1)
             trainer.scalarization = "ws"
             for r in range(rounds):
                 cand_F = np.concatenate([F_now, rec.archive.objectives])
-                cand_F = np.unique(cand_F, axis=0, return_index=True)
-                cand_F = cand_F[0][np.argsort(cand_F[1])]  # deduplicated, round's policies first
+                cand_id = np.concatenate([lineage, [t["policy"] for t in rec.archive.tags]])
+                _, first = np.unique(cand_F, axis=0, return_index=True)
+                keep = np.sort(first)  # deduplicated by vector, the round's policies first
+                cand_F, cand_id = cand_F[keep], cand_id[keep].astype(int)
+                asked = 0
                 for _ in range(int(schedule[r])):
                     if len(cand_F) < 2:
                         break
@@ -230,24 +244,29 @@ class PBMORL:
                         i, j = random_pair(len(cand_F), rng)
                     else:
                         mean, var = model.predict(cand_F)
-                        i, j = select_pair(mean, var, data.counts(cand_F), len(rec.queries),
+                        i, j = select_pair(mean, var, data.counts(cand_id), len(rec.queries),
                                            cfg.alpha)
                     answer = ask(decision_maker, cand_F[i], cand_F[j])
-                    data.add(cand_F[i], cand_F[j], int(answer))
+                    data.add(cand_F[i], cand_F[j], int(answer), cand_id[i], cand_id[j])
                     rec.queries.append({"round": r, "env_steps": rec.train_env_steps,
                                         "pair": [cand_F[i].tolist(), cand_F[j].tolist()],
+                                        "policies": [int(cand_id[i]), int(cand_id[j])],
                                         "answer": int(answer)})
-                    model.fit(np.array(data.X), np.array(data.comparisons))
+                    model.fit(np.array(data.X), np.array(data.comparisons),
+                              bounds=(seen_lo, seen_hi))
                     fitted = True
-                if fitted:
+                    asked += 1
+                if asked:  # Alg. 1: elicitation (with translation) only when the DM is queried
                     mean, var = model.predict(F_now)
-                else:
-                    mean, var = np.zeros(K), np.ones(K)
-                rec.extra["predictions"].append({"round": r, "env_steps": rec.train_env_steps,
-                                                 "objectives": F_now.tolist(),
-                                                 "mean": mean.tolist(), "var": var.tolist()})
-                self._apply(trainer, translate(mean, var, trainer.weights.copy(), cfg.beta,
-                                               cfg.kappa1, cfg.eta, cfg.dense_divisions, rng))
+                    rec.extra["predictions"].append({
+                        "round": r, "env_steps": rec.train_env_steps,
+                        "objectives": F_now.tolist(), "mean": mean.tolist(),
+                        "var": var.tolist()})
+                    tasks = translate(mean, var, trainer.weights.copy(), cfg.beta, cfg.kappa1,
+                                      cfg.eta, cfg.dense_divisions, rng)
+                    for slot in self._apply(trainer, tasks):
+                        lineage[slot] = next_id
+                        next_id += 1
                 for _ in range(cfg.iterations_per_round):
                     train(offer=True)
         except MOPPODivergedError as err:
@@ -260,10 +279,14 @@ class PBMORL:
         return rec.result()
 
     @staticmethod
-    def _apply(trainer: MOPPO, tasks: list) -> None:
-        """Exploitation tasks keep their slots; exploration tasks overwrite the others."""
+    def _apply(trainer: MOPPO, tasks: list) -> list[int]:
+        """Exploitation tasks keep their slots; exploration tasks overwrite the others. Returns
+        the overwritten slots (each now holds a new policy)."""
         keep = {t.source for t in tasks if t.kind == "exploit"}
         free = [k for k in range(trainer.K) if k not in keep]
+        used = []
         for task, slot in zip([t for t in tasks if t.kind == "explore"], free, strict=False):
             trainer.clone(task.source, slot)
             trainer.set_weight(slot, task.weight)
+            used.append(slot)
+        return used

@@ -20,10 +20,10 @@ class RunRecorder:
     """Collects the evaluated points, the EP and the step counts of one run."""
 
     def __init__(self, algorithm: str, task_id: str, seed: int, budget: Budget, config: Any,
-                 m: int) -> None:
+                 m: int, allow_negative: bool = False) -> None:
         self.algorithm, self.task_id, self.seed, self.budget = algorithm, task_id, seed, budget
         self.config = asdict(config) if is_dataclass(config) else dict(config or {})
-        self.archive = ParetoArchive(m)
+        self.archive = ParetoArchive(m, allow_negative=allow_negative)
         self.points: list[EvaluatedPoint] = []
         self.queries: list[dict[str, Any]] = []
         self.extra: dict[str, Any] = {}
@@ -32,7 +32,8 @@ class RunRecorder:
         self._t0 = time.perf_counter()
 
     def record(self, objectives: np.ndarray, weights: np.ndarray, iteration: int,
-               eval_env_steps: int, offer: bool = True) -> None:
+               eval_env_steps: int, offer: bool = True,
+               tags: list[dict] | None = None) -> None:
         """Record an evaluation of K slots, (K, m) objectives and weights, after training;
         ``offer`` the points to the EP too (PBMORL's EP ignores its seeding phase)."""
         self.eval_env_steps += int(eval_env_steps)
@@ -40,7 +41,7 @@ class RunRecorder:
             self.points.append(EvaluatedPoint(tuple(map(float, f)), tuple(map(float, w)),
                                               self.train_env_steps, iteration, k))
         if offer:
-            self.archive.offer(objectives, weights)
+            self.archive.offer(objectives, weights, tags)
 
     def result(self, status: str = "ok", message: str = "") -> RunResult:
         return RunResult(

@@ -9,6 +9,7 @@ import pytest
 
 import envs
 from pbmorl.algorithm import PBMORL, query_schedule
+from pbmorl.archive import nondominated_mask
 from pbmorl.decision import ConsoleDM, SimulatedDM, prefers_objective
 from pbmorl.interface import Budget, RunResult, RunStoppedError
 
@@ -39,8 +40,7 @@ def test_every_variant_runs_on_every_task(task, variant):
     assert result.extra["seeding_iterations"] == 1 and result.extra["rounds"] == 4
     assert len(result.extra["predictions"]) == 4
     assert result.train_env_steps == budget.env_steps
-    if len(result.ep_objectives):
-        assert (result.ep_objectives >= 0).all()
+    assert nondominated_mask(result.ep_objectives).all()
     for q in result.queries:
         assert q["answer"] in (-1, 0, 1) and q["pair"][0] != q["pair"][1]
 
@@ -105,3 +105,17 @@ def test_console_end_of_input_stops_cleanly_with_everything_kept():
     assert partial.status == "interrupted" and len(partial.queries) == 2
     assert [q["answer"] for q in partial.queries] == [1, -1]
     assert len(partial.points) >= 6 * 3  # seeding and the rounds before the third query
+
+
+def test_translation_only_in_query_rounds_and_counts_per_policy():
+    budget, cfg = tiny("MO-Swimmer-v2", iterations=9, n_queries=4)  # 8 rounds, 4 queries
+    r = PBMORL().run("MO-Swimmer-v2", budget, seed=2,
+                     decision_maker=SimulatedDM(prefers_objective(0)), config=cfg,
+                     progress=False)
+    assert r.extra["query_schedule"] == [0, 1, 0, 1, 0, 1, 0, 1]
+    assert [p["round"] for p in r.extra["predictions"]] == [1, 3, 5, 7]
+    for q in r.queries:
+        assert len(q["policies"]) == 2 and q["policies"][0] != q["policies"][1]
+    # the EP starts with the policies seeding ends with
+    first_round = [p for p in r.points if p.iteration == 0]
+    assert len(first_round) == 6

@@ -181,3 +181,19 @@ def test_laplace_evidence_formula_and_selection():
     best = PreferenceGP.by_evidence(X, C, (0.1, 0.5), (1.0, 8.0), tie_margin=0.0,
                                     normalize=False)
     assert (best.lengthscale, best.outputscale) == max(grid, key=grid.get)
+
+
+def test_bounds_widen_the_normalisation_box():
+    """One query between two points of a wide front: with the bounds of every vector seen, an
+    unqueried candidate far along the preferred objective is ranked above the worst one
+    (with the queried points' own box it would sit outside and get the prior mean 0)."""
+    front = np.array([[500.0, 2400.0], [900.0, 2000.0], [1300.0, 1600.0], [1700.0, 1200.0],
+                      [2100.0, 900.0], [2400.0, 600.0]])
+    X = front[[2, 3]]
+    C = np.array([[1, 0, 1]])  # (1700, 1200) ≻ (1300, 1600): the DM prefers f1
+    narrow = PreferenceGP().fit(X, C)
+    wide = PreferenceGP().fit(X, C, bounds=(front.min(0), front.max(0)))
+    m_narrow, _ = narrow.predict(front[[0, 5]])
+    m_wide, _ = wide.predict(front[[0, 5]])
+    assert abs(m_narrow[1]) < 1e-3  # the lookup-table failure the bounds avoid
+    assert m_wide[1] > m_wide[0]

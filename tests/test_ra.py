@@ -26,9 +26,8 @@ def test_ra_smoke_every_task(task):
     assert len(result.points) == 2 * K
     F = np.array([p.objectives for p in result.points])
     ep = result.ep_objectives
-    # the EP is the non-dominated subset of the non-negative evaluated points
-    cand = F[(F >= 0).all(axis=1)]
-    expect = np.unique(cand[nondominated_mask(cand)], axis=0)
+    # the EP is the non-dominated subset of every evaluated point (negative ones included)
+    expect = np.unique(F[nondominated_mask(F)], axis=0)
     np.testing.assert_allclose(np.unique(ep, axis=0), expect)
     assert RunResult.from_json(result.to_json()).to_json() == result.to_json()
 

@@ -25,7 +25,8 @@ TASK_DEFAULTS: dict[str, dict[str, Any]] = {
     "MO-Swimmer-v2": {"num_envs": 4},
     "MO-Walker2d-v2": {"num_envs": 4},
     "MMSD-v1": {"num_envs": 1, "num_steps": 512, "clip_coef": 0.15},
-    "MMSD-ref-v1": {"num_envs": 1, "num_steps": 512, "clip_coef": 0.15},
+    # mmsd-ref draws s(0) at random: evaluate on 3 fixed seeds (as mmsd.md §8 does for MOIA)
+    "MMSD-ref-v1": {"num_envs": 1, "num_steps": 512, "clip_coef": 0.15, "eval_episodes": 3},
 }
 _GENERIC = {"num_envs": 4, "num_steps": 2048, "gamma": 0.995, "clip_coef": 0.2,
             "eval_episodes": 1}

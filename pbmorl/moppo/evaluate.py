@@ -14,6 +14,7 @@ import numpy as np
 import envs
 from pbmorl.moppo.normalize import ObsNormalizer
 from pbmorl.moppo.policy import PolicyPopulation
+from pbmorl.moppo.rollout import NonFiniteActionError
 
 __all__ = ["Evaluator"]
 
@@ -49,6 +50,9 @@ class Evaluator:
         while active.any():
             z = obs_norm.normalize(obs, update=False)
             action = policy.mean_np(z)
+            finite = np.isfinite(action).all(axis=(1, 2))
+            if not finite.all():
+                raise NonFiniteActionError(np.flatnonzero(~finite).tolist())
             st = self.sim.step(action.reshape(K * E, -1))
             totals += st.objectives.reshape(K, E, m) * active[..., None]
             steps += int(active.sum())

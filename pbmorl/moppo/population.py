@@ -129,22 +129,36 @@ class MOPPO:
         return self.cfg.learning_rate * frac
 
     # --- training ---------------------------------------------------------------------------
-    def _advantage_weights(self) -> np.ndarray:
-        if self.scalarization == "ws" or self.last_objectives is None:
+    def _advantage_weights(self, seen: list[int]) -> np.ndarray:
+        """w for the weighted sum. For Tchebycheff, ∂g/∂J at each slot's running mean return Ĵ:
+        the mean undiscounted return of the episodes that ended in this rollout (``seen``: the
+        episode counts before it), else the slot's last evaluation, else plain w."""
+        if self.scalarization == "ws":
             return self.weights
-        return tchebycheff_weights(self.weights, self.last_objectives, self.cfg.tch_temperature)
+        out = self.weights.copy()
+        for k, returns in enumerate(self.collector.episode_returns):
+            if len(returns) > seen[k]:
+                J = np.mean(returns[seen[k]:], axis=0)
+            elif self.last_objectives is not None:
+                J = self.last_objectives[k]
+            else:
+                continue
+            out[k] = tchebycheff_weights(self.weights[k:k + 1], J[None],
+                                         self.cfg.tch_temperature)[0]
+        return out
 
     def train_iteration(self) -> UpdateStats:
         """Collect one rollout per slot and update every slot once."""
         cfg = self.cfg
         assert cfg.num_steps is not None and cfg.gamma is not None
+        seen = [len(r) for r in self.collector.episode_returns]
         try:
             buf = self.collector.collect(self.policy, cfg.num_steps)
         except NonFiniteActionError as err:
             raise MOPPODivergedError(self.task_id, err.slots, self.iteration, "actions") from err
         adv, ret = gae(buf.rewards, buf.values, buf.next_values, buf.terminated, buf.done,
                        cfg.gamma, cfg.gae_lambda)
-        scalar = scalarize_advantages(adv, self.ret_norm.std, self._advantage_weights())
+        scalar = scalarize_advantages(adv, self.ret_norm.std, self._advantage_weights(seen))
 
         def per_slot(x: np.ndarray) -> torch.Tensor:  # (T, K, n, ...) → (K, T·n, ...)
             x = np.swapaxes(x, 0, 1)
@@ -162,7 +176,11 @@ class MOPPO:
 
     def evaluate(self) -> tuple[np.ndarray, int]:
         """(F (K, m), evaluation env steps) under the evaluation protocol."""
-        F, steps = self.evaluator.evaluate(self.policy, self.obs_norm)
+        try:
+            F, steps = self.evaluator.evaluate(self.policy, self.obs_norm)
+        except NonFiniteActionError as err:
+            raise MOPPODivergedError(self.task_id, err.slots, self.iteration,
+                                     "evaluation actions") from err
         self.last_objectives = F
         return F, steps
 
@@ -200,8 +218,8 @@ class MOPPO:
             rms.mean[k], rms.var[k], rms.count[k] = 0.0, 1.0, 1e-4
         self.collector.reset_slot(k)
 
-    def save_slot(self, k: int, path: str | os.PathLike) -> None:
-        """Write slot k's complete state to ``path`` (.npz, loadable without pickle)."""
+    def snapshot(self, k: int) -> dict[str, Any]:
+        """Slot k's complete state as plain arrays and metadata (what :meth:`save_slot` writes)."""
         arrays: dict[str, Any] = {f"policy/{n}": a for n, a in self.policy.slot_state(k).items()}
         for name, rms in (("obs_rms", self.obs_norm.rms), ("ret_rms", self.ret_norm.rms)):
             arrays.update({f"{name}/{key}": v for key, v in rms.state(k).items()})
@@ -213,30 +231,37 @@ class MOPPO:
                 "hidden": self.cfg.hidden, "adam_steps": adam["steps"],
                 "format": "pbmorl-policy-v1"}
         arrays["meta"] = np.array(json.dumps(meta))
+        return arrays
+
+    def restore(self, k: int, arrays: Any, source: str = "snapshot") -> dict:
+        """Load a :meth:`snapshot` (or an opened ``.npz`` of one) into slot k; returns its
+        metadata. Slot k's env copies start new episodes."""
+        meta = json.loads(str(arrays["meta"]))
+        expect = {"task_id": self.task_id, "obs_dim": self.obs_dim,
+                  "act_dim": self.spec.act_dim, "m": self.spec.n_obj, "hidden": self.cfg.hidden}
+        for key, value in expect.items():
+            if meta.get(key) != value:
+                raise ValueError(f"policy {source}: {key} is {meta.get(key)!r}, this "
+                                 f"population has {value!r}")
+        self.policy.load_slot_state(k, {n: arrays[f"policy/{n}"] for n in PARAM_NAMES})
+        for name, rms in (("obs_rms", self.obs_norm.rms), ("ret_rms", self.ret_norm.rms)):
+            rms.load_state(k, {key: arrays[f"{name}/{key}"] for key in ("mean", "var", "count")})
+        n_params = len(self.optimizer.exp_avg)
+        self.optimizer.load_slot_state(k, {
+            "exp_avg": [arrays[f"adam/m/{i}"] for i in range(n_params)],
+            "exp_avg_sq": [arrays[f"adam/v/{i}"] for i in range(n_params)],
+            "steps": meta["adam_steps"]})
+        self.weights[k] = np.asarray(meta["weight"])
+        self.collector.reset_slot(k)
+        return meta
+
+    def save_slot(self, k: int, path: str | os.PathLike) -> None:
+        """Write slot k's complete state to ``path`` (.npz, loadable without pickle)."""
         tmp = f"{os.fspath(path)}.tmp.npz"
-        np.savez(tmp, **arrays)
+        np.savez(tmp, **self.snapshot(k))
         os.replace(tmp, path)
 
     def load_slot(self, k: int, path: str | os.PathLike) -> dict:
         """Load a state written by :meth:`save_slot` into slot k; returns its metadata."""
         with np.load(path, allow_pickle=False) as data:
-            meta = json.loads(str(data["meta"]))
-            expect = {"task_id": self.task_id, "obs_dim": self.obs_dim,
-                      "act_dim": self.spec.act_dim, "m": self.spec.n_obj,
-                      "hidden": self.cfg.hidden}
-            for key, value in expect.items():
-                if meta.get(key) != value:
-                    raise ValueError(f"policy file {path}: {key} is {meta.get(key)!r}, this "
-                                     f"population has {value!r}")
-            self.policy.load_slot_state(k, {n: data[f"policy/{n}"] for n in PARAM_NAMES})
-            for name, rms in (("obs_rms", self.obs_norm.rms), ("ret_rms", self.ret_norm.rms)):
-                rms.load_state(k, {key: data[f"{name}/{key}"] for key in ("mean", "var",
-                                                                          "count")})
-            n_params = len(self.optimizer.exp_avg)
-            self.optimizer.load_slot_state(k, {
-                "exp_avg": [data[f"adam/m/{i}"] for i in range(n_params)],
-                "exp_avg_sq": [data[f"adam/v/{i}"] for i in range(n_params)],
-                "steps": meta["adam_steps"]})
-        self.weights[k] = np.asarray(meta["weight"])
-        self.collector.reset_slot(k)
-        return meta
+            return self.restore(k, data, source=f"file {path}")

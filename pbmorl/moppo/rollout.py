@@ -84,9 +84,10 @@ class RolloutCollector:
         K, n = self.K, self.n
         spec = self.sim.spec
         m, d, a = spec.n_obj, self.sim.obs_dim, spec.act_dim
+        dt = policy.numpy_view("log_std").dtype  # the network's precision
         buf = RolloutBuffer(
-            obs=np.zeros((T, K, n, d), np.float32), actions=np.zeros((T, K, n, a), np.float32),
-            log_probs=np.zeros((T, K, n), np.float32), values=np.zeros((T, K, n, m)),
+            obs=np.zeros((T, K, n, d), dt), actions=np.zeros((T, K, n, a), dt),
+            log_probs=np.zeros((T, K, n), dt), values=np.zeros((T, K, n, m)),
             next_values=np.zeros((T, K, n, m)), rewards=np.zeros((T, K, n, m)),
             raw_rewards=np.zeros((T, K, n, m)), terminated=np.zeros((T, K, n), bool),
             done=np.zeros((T, K, n), bool),

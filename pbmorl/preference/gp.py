@@ -141,10 +141,14 @@ class PreferenceGP:
         return B.T @ g, (B.T * -h) @ B
 
     # --- fit and predict --------------------------------------------------------------------
-    def fit(self, X: np.ndarray, comparisons: np.ndarray) -> PreferenceGP:
+    def fit(self, X: np.ndarray, comparisons: np.ndarray,
+            bounds: tuple[np.ndarray, np.ndarray] | None = None) -> PreferenceGP:
         """Fit the MAP utilities of the n points X (n, m) to comparisons (k, 3).
 
         Each row (i, j, outcome) says X[i] ≻ X[j] (+1), X[j] ≻ X[i] (−1) or X[i] ≃ X[j] (0).
+        ``bounds`` (lo, hi), each (m,), widen the normalisation box beyond X's own bounds: PBMORL
+        passes the bounds of every objective vector seen so far (method.md), so that candidates
+        that were never queried still fall inside the box.
         """
         X = np.asarray(X, dtype=np.float64)
         if X.ndim != 2 or len(X) == 0:
@@ -156,8 +160,12 @@ class PreferenceGP:
             raise ValueError("indifferent answers need tie_margin > 0 (P(≃) is 0 otherwise)")
         self._n = len(X)
         if self.normalize:
-            self._lo = X.min(axis=0)
-            span = X.max(axis=0) - self._lo
+            lo, hi = X.min(axis=0), X.max(axis=0)
+            if bounds is not None:
+                lo = np.minimum(lo, np.asarray(bounds[0], dtype=np.float64))
+                hi = np.maximum(hi, np.asarray(bounds[1], dtype=np.float64))
+            self._lo = lo
+            span = hi - self._lo
             self._span = np.where(span > 0, span, 1.0)
         else:
             self._lo, self._span = np.zeros(X.shape[1]), np.ones(X.shape[1])
@@ -220,12 +228,13 @@ class PreferenceGP:
     def by_evidence(cls, X: np.ndarray, comparisons: np.ndarray,
                     lengthscales: tuple[float, ...] = (0.1, 0.25, 0.5, 1.0),
                     outputscales: tuple[float, ...] = (1.0, 4.0, 16.0),
+                    bounds: tuple[np.ndarray, np.ndarray] | None = None,
                     **kwargs: float) -> PreferenceGP:
         """The model of highest Laplace evidence over a grid of kernel hyperparameters, fitted."""
         best, best_ev = None, -np.inf
         for ell in lengthscales:
             for s2 in outputscales:
-                gp = cls(lengthscale=ell, outputscale=s2, **kwargs).fit(X, comparisons)
+                gp = cls(lengthscale=ell, outputscale=s2, **kwargs).fit(X, comparisons, bounds)
                 ev = gp.log_evidence()
                 if ev > best_ev:
                     best, best_ev = gp, ev
@@ -264,8 +273,9 @@ class EvidenceSelectedGP:
         self.kwargs = kwargs
         self.model: PreferenceGP | None = None
 
-    def fit(self, X: np.ndarray, comparisons: np.ndarray) -> EvidenceSelectedGP:
-        self.model = PreferenceGP.by_evidence(X, comparisons, **self.kwargs)
+    def fit(self, X: np.ndarray, comparisons: np.ndarray,
+            bounds: tuple[np.ndarray, np.ndarray] | None = None) -> EvidenceSelectedGP:
+        self.model = PreferenceGP.by_evidence(X, comparisons, bounds=bounds, **self.kwargs)
         return self
 
     def predict(self, Xq: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -25,13 +25,17 @@ class RankSVM:
         self.C = float(C)
         self.v: np.ndarray | None = None
 
-    def fit(self, X: np.ndarray, comparisons: np.ndarray) -> RankSVM:
+    def fit(self, X: np.ndarray, comparisons: np.ndarray,
+            bounds: tuple[np.ndarray, np.ndarray] | None = None) -> RankSVM:
         X = np.asarray(X, dtype=np.float64)
         if X.ndim != 2 or not np.isfinite(X).all():
             raise ValueError("X must be a finite (n, m) array")
         c = check_comparisons(comparisons, len(X))
-        self._lo = X.min(axis=0)
-        span = X.max(axis=0) - self._lo
+        lo, hi = X.min(axis=0), X.max(axis=0)
+        if bounds is not None:  # the bounds of every vector seen so far, as for the GP
+            lo, hi = np.minimum(lo, bounds[0]), np.maximum(hi, bounds[1])
+        self._lo = lo
+        span = hi - self._lo
         self._span = np.where(span > 0, span, 1.0)
         Xs = (X - self._lo) / self._span
         strict = c[c[:, 2] != 0]

@@ -1,0 +1,287 @@
+"""PGMORL-lite: prediction-guided MORL (Xu, Tian, Ma, Rus, Sueda & Matusik, ICML 2020) on the
+shared MOPPO core, as baselines.md §2 and tasks.md §7 specify it.
+
+- Warm-up: the Das–Dennis grid (H = 5: 6 weights for m = 2, 21 for m = 3, the suite's
+  equal-count rule instead of PGMORL's 6 / 15), fresh policies, trained for the warm-up share of
+  the budget (PGMORL's warm-up iterations over its total iterations, per task).
+- Then generations: for every policy of the performance buffers, candidate weights (2-D: 7
+  directions evenly spread within ±45° of its weight, outside the first quadrant dropped; 3-D:
+  its weight and up to 6 random simplex weights within 45°); the prediction model gives each
+  candidate's objective change; K tasks are chosen greedily to maximise HV(P ∪ {pred}) −
+  α·S(P ∪ {pred}) over a virtual front P updated after each pick; each trains for one
+  generation (a share of the budget), and every evaluation goes to the EP.
+- Prediction model, per objective j: Δf_j = A·tanh(a(w_j − b)/2) + c (the paper's
+  A(e^{a(x−b)} − 1)/(e^{a(x−b)} + 1) + c), fitted by robust least squares (soft-L1, f_scale 20,
+  bounds A ∈ [0, clip(range, 1, 500)], a ∈ [0.1, 20], b ∈ [−5, 5], c ∈ [−500, 500]) on the
+  optimisation-graph records (weight, objectives before, after) near the policy: Gaussian
+  weights σ = 0.03 in the normalised objective space, radius 0.1 doubled until more than 3
+  distinct weights fall inside. With fewer than 4 records the model predicts their weighted
+  mean change.
+- Performance buffers: 2-D, 100 angular buckets over [0, π/2]; 3-D, 210 Das–Dennis directions;
+  2 points farthest from the origin per bucket; points with a component ≤ 0 are ignored.
+- No decision maker (a-posteriori method); the output set is the EP.
+
+Simplified ("lite"): K stays the warm-up grid's size every generation; the 3-D candidates are
+random simplex weights within 45° rather than PGMORL's grid at Δw/2; no sparsity-aware buffer
+replacement beyond the per-bucket top 2.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from scipy.optimize import least_squares
+from tqdm import tqdm
+
+import envs
+from pbmorl.interface import Budget, RunResult, RunStoppedError
+from pbmorl.metrics import hypervolume, sparsity
+from pbmorl.moppo import MOPPO, MOPPOConfig, MOPPODivergedError, config_from_dict
+from pbmorl.recording import RunRecorder
+from pbmorl.weights import das_dennis
+
+__all__ = ["PGMORL", "PGMORLConfig", "hyperbolic", "fit_hyperbolic", "PredictionModel",
+           "PerformanceBuffers", "candidate_weights", "greedy_select"]
+
+# PGMORL's warm-up and per-generation iterations over its total iterations T (tasks.md §7);
+# MMSD: the PBMORL reference code's 100 warm-up and 10 per generation over 372 iterations.
+_SCHEDULE = {"MO-Ant-v2": (200, 40, 976), "MO-HalfCheetah-v2": (80, 20, 610),
+             "MO-Hopper-v2": (200, 40, 976), "MO-Hopper-v3": (200, 40, 976),
+             "MO-Humanoid-v2": (200, 40, 1220), "MO-Swimmer-v2": (40, 10, 244),
+             "MO-Walker2d-v2": (80, 20, 610), "MMSD-v1": (100, 10, 372),
+             "MMSD-ref-v1": (100, 10, 372)}
+_ALPHA = {"MO-Hopper-v3": 1e6}  # sparsity weight; 1 elsewhere
+
+
+def hyperbolic(x: np.ndarray, A: float, a: float, b: float, c: float) -> np.ndarray:
+    """A·(e^{a(x−b)} − 1)/(e^{a(x−b)} + 1) + c, written stably as A·tanh(a(x − b)/2) + c."""
+    return A * np.tanh(0.5 * a * (np.asarray(x) - b)) + c
+
+
+def fit_hyperbolic(x: np.ndarray, y: np.ndarray, sample_weight: np.ndarray) -> np.ndarray:
+    """(A, a, b, c) by weighted soft-L1 least squares within PGMORL's bounds."""
+    span = float(np.clip(np.ptp(y), 1.0, 500.0))
+    lo, hi = np.array([0.0, 0.1, -5.0, -500.0]), np.array([span, 20.0, 5.0, 500.0])
+    x0 = np.clip([span / 2, 1.0, float(np.mean(x)), float(np.mean(y))], lo + 1e-9, hi - 1e-9)
+    sw = np.sqrt(sample_weight)
+
+    def residual(p: np.ndarray) -> np.ndarray:
+        return sw * (hyperbolic(x, *p) - y)
+
+    return least_squares(residual, x0, bounds=(lo, hi), loss="soft_l1", f_scale=20.0).x
+
+
+class PredictionModel:
+    """Predicts a policy's objective change when trained on a weight, from the opt graph."""
+
+    def __init__(self, m: int, sigma: float = 0.03, radius: float = 0.1) -> None:
+        self.m, self.sigma, self.radius = m, sigma, radius
+        self.weights: list[np.ndarray] = []
+        self.before: list[np.ndarray] = []
+        self.after: list[np.ndarray] = []
+
+    def add(self, weight: np.ndarray, before: np.ndarray, after: np.ndarray) -> None:
+        self.weights.append(np.asarray(weight, float))
+        self.before.append(np.asarray(before, float))
+        self.after.append(np.asarray(after, float))
+
+    def predict(self, F: np.ndarray, candidates: np.ndarray) -> np.ndarray:
+        """Predicted objectives F + Δ for each candidate weight (c, m) of a policy at F (m,)."""
+        if not self.weights:
+            return np.tile(F, (len(candidates), 1))
+        W, B = np.array(self.weights), np.array(self.before)
+        D = np.array(self.after) - B
+        scale = np.ptp(np.vstack([B, F[None]]), axis=0)
+        dist = np.linalg.norm((B - F) / np.where(scale > 0, scale, 1.0), axis=1)
+        radius = self.radius
+        while True:
+            near = dist < radius
+            if len(np.unique(W[near], axis=0)) > 3 or near.all():
+                break
+            radius *= 2
+        w = np.exp(-0.5 * (dist[near] / self.sigma) ** 2) + 1e-12
+        out = np.empty((len(candidates), self.m))
+        for j in range(self.m):
+            if near.sum() < 4:
+                out[:, j] = np.average(D[near, j], weights=w)
+            else:
+                out[:, j] = hyperbolic(candidates[:, j], *fit_hyperbolic(W[near, j], D[near, j],
+                                                                         w))
+        return F + out
+
+
+class PerformanceBuffers:
+    """Buckets by direction in objective space, each keeping the ``size`` points farthest from
+    the origin; entries carry a payload (the policy's snapshot and weight)."""
+
+    def __init__(self, m: int, size: int = 2) -> None:
+        self.m, self.size = m, size
+        self.directions = None if m == 2 else das_dennis(m, 19)  # 210 for m = 3
+        if self.directions is not None:
+            self.directions = self.directions / np.linalg.norm(self.directions, axis=1,
+                                                               keepdims=True)
+        self.buckets: dict[int, list[tuple[np.ndarray, Any]]] = {}
+
+    def bucket(self, F: np.ndarray) -> int:
+        if self.m == 2:
+            theta = np.arctan2(F[1], F[0])
+            return int(min(99, max(0, theta / (np.pi / 2) * 100)))
+        return int(np.argmax(self.directions @ (F / np.linalg.norm(F))))
+
+    def insert(self, F: np.ndarray, payload: Any) -> bool:
+        if (F <= 0).any():
+            return False
+        entries = self.buckets.setdefault(self.bucket(F), [])
+        entries.append((np.asarray(F, float), payload))
+        entries.sort(key=lambda e: -float(np.linalg.norm(e[0])))
+        del entries[self.size:]
+        return any(e[1] is payload for e in entries)
+
+    def entries(self) -> list[tuple[np.ndarray, Any]]:
+        return [e for k in sorted(self.buckets) for e in self.buckets[k]]
+
+
+def candidate_weights(w: np.ndarray, n: int, rng: np.random.Generator) -> np.ndarray:
+    """Candidate weights near w (m,): 2-D, n directions within ±45°; 3-D, w and up to n − 1
+    random simplex weights within 45° of it. Rows sum to 1."""
+    if len(w) == 2:
+        theta = np.arctan2(w[1], w[0])
+        angles = np.linspace(theta - np.pi / 4, theta + np.pi / 4, n)
+        angles = angles[(angles >= -1e-12) & (angles <= np.pi / 2 + 1e-12)]
+        c = np.stack([np.cos(angles), np.sin(angles)], axis=1).clip(min=0.0)
+    else:
+        draws = rng.dirichlet(np.ones(len(w)), size=200)
+        cos = draws @ w / (np.linalg.norm(draws, axis=1) * np.linalg.norm(w))
+        c = np.vstack([w, draws[cos >= np.cos(np.pi / 4)][:n - 1]])
+    c = c / c.sum(axis=1, keepdims=True)
+    return np.unique(np.round(c, 12), axis=0)
+
+
+def greedy_select(pred: np.ndarray, front: np.ndarray, k: int, alpha: float) -> list[int]:
+    """Indices of k predictions chosen one at a time to maximise HV − α·sparsity of the virtual
+    front ``front`` ∪ {chosen} (tasks.md §7)."""
+    chosen: list[int] = []
+    P = np.asarray(front, float).reshape(-1, pred.shape[1])
+    for _ in range(min(k, len(pred))):
+        best, best_score = -1, -np.inf
+        for i in range(len(pred)):
+            if i in chosen:
+                continue
+            Q = np.vstack([P, pred[i]])
+            score = hypervolume(Q) - alpha * sparsity(Q)
+            if score > best_score:
+                best, best_score = i, score
+        chosen.append(best)
+        P = np.vstack([P, pred[best]])
+    return chosen
+
+
+@dataclass(frozen=True)
+class PGMORLConfig:
+    """Attributes: warm-up grid H; warm-up and generation shares of the budget (None: PGMORL's per
+    task); candidates per policy; sparsity weight α (None: PGMORL's); MOPPO; simulator options."""
+
+    weight_divisions: int = 5
+    warmup_share: float | None = None
+    generation_share: float | None = None
+    n_candidates: int = 7
+    alpha: float | None = None
+    moppo: MOPPOConfig = field(default_factory=MOPPOConfig)
+    env_options: dict[str, Any] = field(default_factory=dict)
+
+    @classmethod
+    def from_dict(cls, d: dict[str, Any] | None) -> PGMORLConfig:
+        d = dict(d or {})
+        if isinstance(d.get("moppo"), dict):
+            d["moppo"] = config_from_dict(MOPPOConfig, d["moppo"])
+        return config_from_dict(cls, d)
+
+
+class PGMORL:
+    """PGMORL-lite; see the module docstring."""
+
+    name = "PGMORL"
+    config_class = PGMORLConfig
+
+    def run(self, task_id: str, budget: Budget, seed: int, decision_maker: Any = None,
+            config: PGMORLConfig | dict | None = None, progress: bool = True) -> RunResult:
+        cfg = config if isinstance(config, PGMORLConfig) else PGMORLConfig.from_dict(config)
+        spec = envs.task_spec(task_id)
+        m = spec.n_obj
+        weights = das_dennis(m, cfg.weight_divisions)
+        K = len(weights)
+        moppo_cfg = cfg.moppo.resolve(task_id)
+        total = budget.total(K)
+        iterations = total // (K * moppo_cfg.batch_size)
+        w_it, g_it, t_it = _SCHEDULE[task_id]
+        warm = max(1, round((cfg.warmup_share or w_it / t_it) * iterations))
+        gen = max(1, round((cfg.generation_share or g_it / t_it) * iterations))
+        generations = (iterations - warm) // gen
+        if generations < 1:
+            raise ValueError(f"PGMORL on {task_id}: budget {total} env steps ({iterations} "
+                             f"iterations) leaves no generation after {warm} warm-up iterations")
+        alpha = cfg.alpha if cfg.alpha is not None else _ALPHA.get(task_id, 1.0)
+        trainer = MOPPO(task_id, weights, moppo_cfg, seed=seed,
+                        total_iterations=warm + generations * gen, env_options=cfg.env_options)
+        rec = RunRecorder(self.name, task_id, seed, budget, cfg, m)
+        model, buffers = PredictionModel(m), PerformanceBuffers(m)
+        rng = np.random.default_rng(np.random.SeedSequence([seed, 13]))
+        bar = tqdm(total=warm + generations * gen, disable=not progress, unit="it",
+                   desc=f"PGMORL {task_id} seed {seed}")
+        it = 0
+
+        def train(n: int) -> np.ndarray:
+            nonlocal it
+            for _ in range(n):
+                step = trainer.step()
+                rec.train_env_steps += step.train_env_steps
+                rec.record(step.objectives, step.weights, it, step.eval_env_steps)
+                it += 1
+                bar.update(1)
+                bar.set_postfix(env_steps=rec.train_env_steps, ep=len(rec.archive))
+            return step.objectives
+
+        try:
+            before, eval_steps = trainer.evaluate()
+            rec.eval_env_steps += eval_steps
+            after = train(warm)
+            rec.extra["selected"] = []
+            for g in range(generations + 1):
+                for k in range(K):
+                    model.add(trainer.weights[k], before[k], after[k])
+                    buffers.insert(after[k], (trainer.snapshot(k), trainer.weights[k].copy()))
+                if g == generations:
+                    break
+                entries = buffers.entries()
+                if not entries:  # nothing positive yet: keep every task as it is
+                    rec.extra["selected"].append(None)
+                    before, after = after, train(gen)
+                    continue
+                cands, preds, sources = [], [], []
+                for e, (F, (snap, w)) in enumerate(entries):
+                    c = candidate_weights(w, cfg.n_candidates, rng)
+                    cands.append(c)
+                    preds.append(model.predict(F, c))
+                    sources += [(e, i) for i in range(len(c))]
+                pick = greedy_select(np.vstack(preds), rec.archive.objectives, K, alpha)
+                picks = [sources[i] for i in pick]
+                while len(picks) < K:  # fewer candidates than tasks: repeat the best
+                    picks.append(picks[len(picks) % max(1, len(pick))])
+                rec.extra["selected"].append([[e, i] for e, i in picks])
+                starts = np.zeros((K, m))
+                for k, (e, i) in enumerate(picks):
+                    F, (snap, _) = entries[e]
+                    trainer.restore(k, snap)
+                    trainer.set_weight(k, cands[e][i])
+                    starts[k] = F
+                before, after = starts, train(gen)
+        except MOPPODivergedError as err:
+            raise RunStoppedError(str(err), rec.result("diverged", str(err))) from err
+        except KeyboardInterrupt as err:
+            raise RunStoppedError("interrupted", rec.result("interrupted",
+                                                            "KeyboardInterrupt")) from err
+        finally:
+            bar.close()
+        return rec.result()
