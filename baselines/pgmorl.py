@@ -260,7 +260,7 @@ class PGMORL:
                     before, after = after, train(gen)
                     continue
                 cands, preds, sources = [], [], []
-                for e, (F, (snap, w)) in enumerate(entries):
+                for e, (F, (_snap, w)) in enumerate(entries):
                     c = candidate_weights(w, cfg.n_candidates, rng)
                     cands.append(c)
                     preds.append(model.predict(F, c))
