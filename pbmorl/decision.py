@@ -17,7 +17,7 @@ from typing import IO, Protocol, runtime_checkable
 import numpy as np
 
 __all__ = ["Answer", "DecisionMaker", "SimulatedDM", "ConsoleDM", "DecisionMakerStopped",
-           "prefers_objective", "fuzzy_preference", "ask"]
+           "prefers_objective", "fuzzy_preference", "ask", "a_priori_weights"]
 
 
 class Answer(IntEnum):
@@ -62,6 +62,7 @@ def prefers_objective(i: int) -> Callable[[np.ndarray], np.ndarray]:
     def utility(F: np.ndarray) -> np.ndarray:
         return np.asarray(F, dtype=np.float64)[..., i]
     utility.__name__ = f"prefers_f{i + 1}"
+    utility.linear_weights = i  # type: ignore[attr-defined]  (e_i, read by a_priori_weights)
     return utility
 
 
@@ -74,6 +75,7 @@ def fuzzy_preference(weights: np.ndarray) -> Callable[[np.ndarray], np.ndarray]:
     def utility(F: np.ndarray) -> np.ndarray:
         return np.asarray(F, dtype=np.float64) @ w
     utility.__name__ = f"fuzzy_{'_'.join(f'{x:g}' for x in w)}"
+    utility.linear_weights = w.copy()  # type: ignore[attr-defined]
     return utility
 
 
@@ -155,3 +157,25 @@ class ConsoleDM:
             if reply == "=":
                 return Answer.INDIFFERENT
             print(f"  please type 1, 2 or = (got {reply!r})", file=self.stdout)
+
+
+def a_priori_weights(dm: object, m: int, floor: float = 0.05) -> np.ndarray:
+    """The weights an a-priori method receives from a simulated DM with a linear utility
+    (baselines.md §0): "prefers f_i" is e_i, a fuzzy preference its w; each weight is floored at
+    ``floor`` and the vector renormalised, so that no method degenerates at a simplex vertex.
+
+    Raises:
+        ValueError: the decision maker has no linear utility to read weights from.
+    """
+    utility = getattr(dm, "utility", None)
+    lw = getattr(utility, "linear_weights", None)
+    if lw is None:
+        raise ValueError("a-priori methods need a simulated DM with a linear utility "
+                         "(prefers_objective or fuzzy_preference)")
+    w = np.zeros(m)
+    if np.ndim(lw) == 0:
+        w[int(lw)] = 1.0
+    else:
+        w[:] = lw
+    w = np.maximum(w, floor)
+    return w / w.sum()

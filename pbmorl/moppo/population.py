@@ -114,6 +114,9 @@ class MOPPO:
                                    int(seed) + _EVAL_SEED_OFFSET, eval_options)
         self.last_objectives: np.ndarray | None = None
         self.scalarization = self.cfg.scalarization  # PBMORL-TCH switches it after seeding
+        # None: PPO on the scalarised advantage. An algorithm may set its own rule, called as
+        # rule(trainer, buffer, advantages (T, K, n, m), returns, per_slot) -> UpdateStats.
+        self.update_rule = None
 
     # --- sizes ------------------------------------------------------------------------------
     @property
@@ -158,17 +161,21 @@ class MOPPO:
             raise MOPPODivergedError(self.task_id, err.slots, self.iteration, "actions") from err
         adv, ret = gae(buf.rewards, buf.values, buf.next_values, buf.terminated, buf.done,
                        cfg.gamma, cfg.gae_lambda)
-        scalar = scalarize_advantages(adv, self.ret_norm.std, self._advantage_weights(seen))
 
         def per_slot(x: np.ndarray) -> torch.Tensor:  # (T, K, n, ...) → (K, T·n, ...)
             x = np.swapaxes(x, 0, 1)
             return torch.as_tensor(x.reshape(self.K, -1, *x.shape[3:]), dtype=self.dtype)
 
         try:
-            stats = ppo_update(self.policy, self.optimizer, cfg, self.learning_rate(),
-                               per_slot(buf.obs), per_slot(buf.actions), per_slot(buf.log_probs),
-                               per_slot(scalar), per_slot(ret), per_slot(buf.values),
-                               self.generator)
+            if self.update_rule is not None:  # an algorithm's own policy improvement
+                stats = self.update_rule(self, buf, adv, ret, per_slot)
+            else:
+                scalar = scalarize_advantages(adv, self.ret_norm.std,
+                                              self._advantage_weights(seen))
+                stats = ppo_update(self.policy, self.optimizer, cfg, self.learning_rate(),
+                                   per_slot(buf.obs), per_slot(buf.actions),
+                                   per_slot(buf.log_probs), per_slot(scalar), per_slot(ret),
+                                   per_slot(buf.values), self.generator)
         except NonFiniteLossError as err:
             raise MOPPODivergedError(self.task_id, err.slots, self.iteration) from err
         self.iteration += 1
