@@ -11,7 +11,8 @@ AAMAS 2022), as baselines.md §3 specifies it for a shared MOPPO core.
   ``n_samples`` kept). Indifferent answers carry no Bradley–Terry information and are dropped.
 - Queries: ``n_queries`` (40, as PBMORL) at the fixed schedule k·budget/(q + 2), k = 1..q. Each
   query compares two episodes of the most recent rollout, the pair that maximises the expected
-  volume removal min(E_w[1 − σ(w·Δ̂)], E_w[1 − σ(−w·Δ̂)]).
+  volume removal min(E_w[1 − σ(w·Δ̂)], E_w[1 − σ(−w·Δ̂)]); a query that falls due before two
+  episodes have ended waits for them.
 - Output Π: the EP of every evaluation of the policy (after every iteration).
 
 Simplified relative to MORAL: no AIRL reward learning (the environment supplies the objective
