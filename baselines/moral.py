@@ -143,12 +143,12 @@ class MORAL:
         try:
             for it in tqdm(range(iterations), desc=f"MORAL {task_id} seed {seed}",
                            disable=not progress, unit="it"):
-                seen = len(trainer.collector.episode_returns[0])
+                seen = int(trainer.collector.episode_counts[0])
                 step = trainer.step()
                 rec.train_env_steps += step.train_env_steps
                 rec.record(step.objectives, step.weights, it, step.eval_env_steps)
-                episodes = trainer.collector.episode_returns[0]
-                new = episodes[seen:]
+                episodes = list(trainer.collector.episode_returns[0])
+                new = trainer.collector.returns_since(0, seen)
                 if new:  # the scale: the range of every training return seen so far
                     lo = np.minimum(lo, np.min(new, axis=0))
                     hi = np.maximum(hi, np.max(new, axis=0))

@@ -139,9 +139,10 @@ class MOPPO:
         if self.scalarization == "ws":
             return self.weights
         out = self.weights.copy()
-        for k, returns in enumerate(self.collector.episode_returns):
-            if len(returns) > seen[k]:
-                J = np.mean(returns[seen[k]:], axis=0)
+        for k in range(self.K):
+            recent = self.collector.returns_since(k, seen[k])
+            if recent:
+                J = np.mean(recent, axis=0)
             elif self.last_objectives is not None:
                 J = self.last_objectives[k]
             else:
@@ -154,7 +155,7 @@ class MOPPO:
         """Collect one rollout per slot and update every slot once."""
         cfg = self.cfg
         assert cfg.num_steps is not None and cfg.gamma is not None
-        seen = [len(r) for r in self.collector.episode_returns]
+        seen = self.collector.episode_counts.tolist()
         try:
             buf = self.collector.collect(self.policy, cfg.num_steps)
         except NonFiniteActionError as err:

@@ -6,6 +6,7 @@ normalisation, one batched forward pass of every slot's actor and critic, and on
 
 from __future__ import annotations
 
+from collections import deque
 from dataclasses import dataclass
 
 import numpy as np
@@ -15,6 +16,8 @@ from pbmorl.moppo.normalize import ObsNormalizer, ReturnNormalizer
 from pbmorl.moppo.policy import PolicyPopulation
 
 __all__ = ["RolloutBuffer", "RolloutCollector", "NonFiniteActionError"]
+
+_KEEP = 4096  # ended episodes remembered per slot
 
 
 class NonFiniteActionError(FloatingPointError):
@@ -68,8 +71,19 @@ class RolloutCollector:
         self.rng = rng
         self.raw_obs = sim.reset().reshape(K, n, -1)
         self.obs = obs_norm.normalize(self.raw_obs, update=True)
-        self.episode_returns: list[list[np.ndarray]] = [[] for _ in range(K)]
-        self.episode_lengths: list[int] = []
+        # the latest ended episodes per slot (bounded, so long runs do not grow), and counts
+        self.episode_returns: list[deque[np.ndarray]] = [deque(maxlen=_KEEP) for _ in range(K)]
+        self.episode_counts = np.zeros(K, dtype=np.int64)
+        self.episode_lengths: deque[int] = deque(maxlen=_KEEP)
+
+    def returns_since(self, k: int, count: int) -> list[np.ndarray]:
+        """Returns of slot k's episodes that ended after its first ``count`` episodes (at most
+        the remembered ones)."""
+        new = int(self.episode_counts[k]) - count
+        if new <= 0:
+            return []
+        kept = self.episode_returns[k]
+        return list(kept)[-min(new, len(kept)):]
 
     def reset_slot(self, k: int) -> None:
         """Restart slot k's copies (after a clone or re-initialisation)."""
@@ -116,6 +130,7 @@ class RolloutCollector:
                 buf.next_values[t][truncated] = policy.value_np(final)[truncated]
             for i, ret in zip(step.episodes.index, step.episodes.returns, strict=True):
                 self.episode_returns[i // n].append(ret)
+                self.episode_counts[i // n] += 1
             self.episode_lengths.extend(step.episodes.lengths.tolist())
         last = policy.value_np(self.obs)
         keep = buf.done[T - 1][..., None]
