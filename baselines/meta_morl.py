@@ -26,16 +26,16 @@ from tqdm import tqdm
 
 import envs
 from pbmorl.decision import a_priori_weights
-from pbmorl.interface import Budget, RunResult, RunStoppedError
-from pbmorl.moppo import MOPPO, MOPPOConfig, MOPPODivergedError, config_from_dict
-from pbmorl.recording import RunRecorder
+from pbmorl.interface import Budget, RunResult
+from pbmorl.moppo import MOPPO, MOPPOConfig, WithMOPPO
+from pbmorl.recording import STOPS, RunRecorder
 from pbmorl.weights import das_dennis
 
 __all__ = ["METAMORL", "METAMORLConfig"]
 
 
 @dataclass(frozen=True)
-class METAMORLConfig:
+class METAMORLConfig(WithMOPPO):
     """Attributes: budget share of meta-training; tasks per meta-step (None: the Das–Dennis count,
     6 or 21); inner iterations per task; Reptile's initial outer step; weight floor; MOPPO;
     simulator options."""
@@ -47,13 +47,6 @@ class METAMORLConfig:
     weight_floor: float = 0.05
     moppo: MOPPOConfig = field(default_factory=MOPPOConfig)
     env_options: dict[str, Any] = field(default_factory=dict)
-
-    @classmethod
-    def from_dict(cls, d: dict[str, Any] | None) -> METAMORLConfig:
-        d = dict(d or {})
-        if isinstance(d.get("moppo"), dict):
-            d["moppo"] = config_from_dict(MOPPOConfig, d["moppo"])
-        return config_from_dict(cls, d)
 
 
 def _meta_state(trainer: MOPPO) -> dict[str, np.ndarray]:
@@ -141,11 +134,8 @@ class METAMORL:
                 it += 1
                 bar.update(1)
             rec.extra["adapted_policy_objectives"] = step.objectives[0].tolist()
-        except MOPPODivergedError as err:
-            raise RunStoppedError(str(err), rec.result("diverged", str(err))) from err
-        except KeyboardInterrupt as err:
-            raise RunStoppedError("interrupted", rec.result("interrupted",
-                                                            "KeyboardInterrupt")) from err
+        except STOPS as err:  # a clean stop keeps everything recorded so far
+            raise rec.stopped(err) from err
         finally:
             bar.close()
         return rec.result()

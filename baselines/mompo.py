@@ -32,11 +32,11 @@ from tqdm import tqdm
 
 import envs
 from pbmorl.decision import a_priori_weights
-from pbmorl.interface import Budget, RunResult, RunStoppedError
-from pbmorl.moppo import MOPPO, MOPPOConfig, MOPPODivergedError, config_from_dict
+from pbmorl.interface import Budget, RunResult
+from pbmorl.moppo import MOPPO, MOPPOConfig, WithMOPPO
 from pbmorl.moppo.optim import clip_grad_norm_per_slot
 from pbmorl.moppo.update import NonFiniteLossError, UpdateStats
-from pbmorl.recording import RunRecorder
+from pbmorl.recording import STOPS, RunRecorder
 
 __all__ = ["MOMPO", "MOMPOConfig", "temperature", "improved_weights"]
 
@@ -67,7 +67,7 @@ def improved_weights(a: np.ndarray, eps: float) -> tuple[np.ndarray, np.ndarray,
 
 
 @dataclass(frozen=True)
-class MOMPOConfig:
+class MOMPOConfig(WithMOPPO):
     """Attributes: ε_k scale (ε_k = eps_scale·m·w_k); KL trust region ε_kl and its multiplier's
     step size; weight floor; MOPPO (the actor-critic and rollout settings); simulator options."""
 
@@ -77,13 +77,6 @@ class MOMPOConfig:
     weight_floor: float = 0.05
     moppo: MOPPOConfig = field(default_factory=MOPPOConfig)
     env_options: dict[str, Any] = field(default_factory=dict)
-
-    @classmethod
-    def from_dict(cls, d: dict[str, Any] | None) -> MOMPOConfig:
-        d = dict(d or {})
-        if isinstance(d.get("moppo"), dict):
-            d["moppo"] = config_from_dict(MOPPOConfig, d["moppo"])
-        return config_from_dict(cls, d)
 
 
 class _MOMPORule:
@@ -183,10 +176,7 @@ class MOMPO:
                 step = trainer.step()
                 rec.train_env_steps += step.train_env_steps
                 rec.record(step.objectives, step.weights, it, step.eval_env_steps)
-        except MOPPODivergedError as err:
-            raise RunStoppedError(str(err), rec.result("diverged", str(err))) from err
-        except KeyboardInterrupt as err:
-            raise RunStoppedError("interrupted", rec.result("interrupted",
-                                                            "KeyboardInterrupt")) from err
+        except STOPS as err:  # a clean stop keeps everything recorded so far
+            raise rec.stopped(err) from err
         rec.extra["updates"] = rule.history
         return rec.result()

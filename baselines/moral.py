@@ -30,10 +30,10 @@ from scipy.special import log_expit
 from tqdm import tqdm
 
 import envs
-from pbmorl.decision import Answer, DecisionMakerStopped, ask
-from pbmorl.interface import Budget, RunResult, RunStoppedError
-from pbmorl.moppo import MOPPO, MOPPOConfig, MOPPODivergedError, config_from_dict
-from pbmorl.recording import RunRecorder
+from pbmorl.decision import Answer, ask
+from pbmorl.interface import Budget, RunResult
+from pbmorl.moppo import MOPPO, MOPPOConfig, WithMOPPO
+from pbmorl.recording import STOPS, RunRecorder
 
 __all__ = ["MORAL", "MORALConfig", "BradleyTerryPosterior"]
 
@@ -93,7 +93,7 @@ class BradleyTerryPosterior:
 
 
 @dataclass(frozen=True)
-class MORALConfig:
+class MORALConfig(WithMOPPO):
     """Attributes: queries; posterior sampler settings; episodes a query may pick from; MOPPO;
     simulator options."""
 
@@ -104,13 +104,6 @@ class MORALConfig:
     recent_episodes: int = 20
     moppo: MOPPOConfig = field(default_factory=MOPPOConfig)
     env_options: dict[str, Any] = field(default_factory=dict)
-
-    @classmethod
-    def from_dict(cls, d: dict[str, Any] | None) -> MORALConfig:
-        d = dict(d or {})
-        if isinstance(d.get("moppo"), dict):
-            d["moppo"] = config_from_dict(MOPPOConfig, d["moppo"])
-        return config_from_dict(cls, d)
 
 
 class MORAL:
@@ -168,11 +161,8 @@ class MORAL:
                         posterior.update((recent[win] - recent[lose]) / scale)
                         trainer.set_weight(0, posterior.mean_weight())
                 rec.extra["weights"].append(trainer.weights[0].tolist())
-        except MOPPODivergedError as err:
-            raise RunStoppedError(str(err), rec.result("diverged", str(err))) from err
-        except (DecisionMakerStopped, KeyboardInterrupt) as err:
-            msg = str(err) or type(err).__name__
-            raise RunStoppedError(f"stopped: {msg}", rec.result("interrupted", msg)) from err
+        except STOPS as err:  # a clean stop keeps everything recorded so far
+            raise rec.stopped(err) from err
         return rec.result()
 
     @staticmethod

@@ -36,10 +36,10 @@ from scipy.optimize import least_squares
 from tqdm import tqdm
 
 import envs
-from pbmorl.interface import Budget, RunResult, RunStoppedError
+from pbmorl.interface import Budget, RunResult
 from pbmorl.metrics import hypervolume, sparsity
-from pbmorl.moppo import MOPPO, MOPPOConfig, MOPPODivergedError, config_from_dict
-from pbmorl.recording import RunRecorder
+from pbmorl.moppo import MOPPO, MOPPOConfig, WithMOPPO
+from pbmorl.recording import STOPS, RunRecorder
 from pbmorl.weights import das_dennis
 
 __all__ = ["PGMORL", "PGMORLConfig", "hyperbolic", "fit_hyperbolic", "PredictionModel",
@@ -179,7 +179,7 @@ def greedy_select(pred: np.ndarray, front: np.ndarray, k: int, alpha: float) -> 
 
 
 @dataclass(frozen=True)
-class PGMORLConfig:
+class PGMORLConfig(WithMOPPO):
     """Attributes: warm-up grid H; warm-up and generation shares of the budget (None: PGMORL's per
     task); candidates per policy; sparsity weight α (None: PGMORL's); MOPPO; simulator options."""
 
@@ -190,13 +190,6 @@ class PGMORLConfig:
     alpha: float | None = None
     moppo: MOPPOConfig = field(default_factory=MOPPOConfig)
     env_options: dict[str, Any] = field(default_factory=dict)
-
-    @classmethod
-    def from_dict(cls, d: dict[str, Any] | None) -> PGMORLConfig:
-        d = dict(d or {})
-        if isinstance(d.get("moppo"), dict):
-            d["moppo"] = config_from_dict(MOPPOConfig, d["moppo"])
-        return config_from_dict(cls, d)
 
 
 class PGMORL:
@@ -277,11 +270,8 @@ class PGMORL:
                     trainer.set_weight(k, cands[e][i])
                     starts[k] = F
                 before, after = starts, train(gen)
-        except MOPPODivergedError as err:
-            raise RunStoppedError(str(err), rec.result("diverged", str(err))) from err
-        except KeyboardInterrupt as err:
-            raise RunStoppedError("interrupted", rec.result("interrupted",
-                                                            "KeyboardInterrupt")) from err
+        except STOPS as err:  # a clean stop keeps everything recorded so far
+            raise rec.stopped(err) from err
         finally:
             bar.close()
         return rec.result()

@@ -20,16 +20,16 @@ from typing import Any
 from tqdm import tqdm
 
 import envs
-from pbmorl.interface import Budget, RunResult, RunStoppedError
-from pbmorl.moppo import MOPPO, MOPPOConfig, MOPPODivergedError, config_from_dict
-from pbmorl.recording import RunRecorder
+from pbmorl.interface import Budget, RunResult
+from pbmorl.moppo import MOPPO, MOPPOConfig, WithMOPPO
+from pbmorl.recording import STOPS, RunRecorder
 from pbmorl.weights import das_dennis
 
 __all__ = ["RA", "RAConfig"]
 
 
 @dataclass(frozen=True)
-class RAConfig:
+class RAConfig(WithMOPPO):
     """Attributes:
         weight_divisions: H of the Das–Dennis grid.
         moppo: MOPPO hyperparameters (task defaults fill the unset ones).
@@ -39,13 +39,6 @@ class RAConfig:
     weight_divisions: int = 5
     moppo: MOPPOConfig = field(default_factory=MOPPOConfig)
     env_options: dict[str, Any] = field(default_factory=dict)
-
-    @classmethod
-    def from_dict(cls, d: dict[str, Any] | None) -> RAConfig:
-        d = dict(d or {})
-        if isinstance(d.get("moppo"), dict):
-            d["moppo"] = config_from_dict(MOPPOConfig, d["moppo"])
-        return config_from_dict(cls, d)
 
 
 class RA:
@@ -76,11 +69,8 @@ class RA:
         for it in bar:
             try:
                 step = trainer.step()
-            except MOPPODivergedError as err:
-                raise RunStoppedError(str(err), rec.result("diverged", str(err))) from err
-            except KeyboardInterrupt as err:
-                raise RunStoppedError("interrupted", rec.result("interrupted",
-                                                                "KeyboardInterrupt")) from err
+            except STOPS as err:  # a clean stop keeps everything recorded so far
+                raise rec.stopped(err) from err
             rec.train_env_steps += step.train_env_steps
             rec.record(step.objectives, step.weights, it, step.eval_env_steps)
             bar.set_postfix(env_steps=rec.train_env_steps, ep=len(rec.archive))

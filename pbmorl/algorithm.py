@@ -31,11 +31,11 @@ from tqdm import tqdm
 
 import envs
 from pbmorl.consult import random_pair, select_pair
-from pbmorl.decision import DecisionMakerStopped, ask
-from pbmorl.interface import Budget, RunResult, RunStoppedError
-from pbmorl.moppo import MOPPO, MOPPOConfig, MOPPODivergedError, config_from_dict
+from pbmorl.decision import ask
+from pbmorl.interface import Budget, RunResult
+from pbmorl.moppo import MOPPO, MOPPOConfig, WithMOPPO
 from pbmorl.preference.gp import EvidenceSelectedGP, PreferenceGP
-from pbmorl.recording import RunRecorder
+from pbmorl.recording import STOPS, RunRecorder
 from pbmorl.translate import translate
 from pbmorl.weights import das_dennis
 
@@ -46,7 +46,7 @@ _SEEDING_SHARE = {"mujoco": 0.05, "mmsd": 0.01}
 
 
 @dataclass(frozen=True)
-class PBMORLConfig:
+class PBMORLConfig(WithMOPPO):
     """PBMORL's settings (defaults: the paper's; method.md).
 
     Attributes:
@@ -83,13 +83,6 @@ class PBMORLConfig:
     seeding_scalarization: Literal["ws", "tch"] = "ws"
     moppo: MOPPOConfig = field(default_factory=MOPPOConfig)
     env_options: dict[str, Any] = field(default_factory=dict)
-
-    @classmethod
-    def from_dict(cls, d: dict[str, Any] | None) -> PBMORLConfig:
-        d = dict(d or {})
-        if isinstance(d.get("moppo"), dict):
-            d["moppo"] = config_from_dict(MOPPOConfig, d["moppo"])
-        return config_from_dict(cls, d)
 
     def validate(self) -> None:
         if self.consultation not in ("ucb", "random"):
@@ -269,11 +262,8 @@ class PBMORL:
                         next_id += 1
                 for _ in range(cfg.iterations_per_round):
                     train(offer=True)
-        except MOPPODivergedError as err:
-            raise RunStoppedError(str(err), rec.result("diverged", str(err))) from err
-        except (DecisionMakerStopped, KeyboardInterrupt) as err:
-            msg = str(err) or type(err).__name__
-            raise RunStoppedError(f"stopped: {msg}", rec.result("interrupted", msg)) from err
+        except STOPS as err:  # a clean stop keeps everything recorded so far
+            raise rec.stopped(err) from err
         finally:
             bar.close()
         return rec.result()

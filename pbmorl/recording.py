@@ -11,9 +11,14 @@ from typing import Any
 import numpy as np
 
 from pbmorl.archive import ParetoArchive
-from pbmorl.interface import Budget, EvaluatedPoint, RunResult
+from pbmorl.decision import DecisionMakerStopped
+from pbmorl.interface import Budget, EvaluatedPoint, RunResult, RunStoppedError
+from pbmorl.moppo.population import MOPPODivergedError
 
-__all__ = ["RunRecorder"]
+__all__ = ["RunRecorder", "STOPS"]
+
+# what ends a run early: a non-finite loss or policy, the DM closing the session, Ctrl-C
+STOPS = (MOPPODivergedError, DecisionMakerStopped, KeyboardInterrupt)
 
 
 class RunRecorder:
@@ -42,6 +47,13 @@ class RunRecorder:
                                               self.train_env_steps, iteration, k))
         if offer:
             self.archive.offer(objectives, weights, tags)
+
+    def stopped(self, err: BaseException) -> RunStoppedError:
+        """The error to raise for an early stop, carrying the partial result."""
+        if isinstance(err, MOPPODivergedError):
+            return RunStoppedError(str(err), self.result("diverged", str(err)))
+        msg = str(err) or type(err).__name__
+        return RunStoppedError(f"stopped: {msg}", self.result("interrupted", msg))
 
     def result(self, status: str = "ok", message: str = "") -> RunResult:
         return RunResult(

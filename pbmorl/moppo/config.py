@@ -12,7 +12,7 @@ from typing import Any, Literal
 from envs import task_spec
 from envs.batched import default_threads
 
-__all__ = ["MOPPOConfig", "TASK_DEFAULTS", "config_from_dict"]
+__all__ = ["MOPPOConfig", "TASK_DEFAULTS", "config_from_dict", "WithMOPPO"]
 
 # PGMORL (mit-gfx/PGMORL scripts/*.py) per task: PPO processes, steps per process, γ, eval episodes.
 # MMSD: the PBMORL reference code's 512 steps × 1 process and clip 0.15 (mmsd.md §2).
@@ -135,3 +135,15 @@ def config_from_dict(cls: type, values: dict[str, Any] | None) -> Any:
         raise TypeError(f"unknown {cls.__name__} field(s): {', '.join(unknown)}; "
                         f"known fields: {', '.join(sorted(known))}")
     return cls(**values)
+
+
+class WithMOPPO:
+    """Mixin for algorithm configs that nest a :class:`MOPPOConfig` under ``moppo``:
+    ``from_dict`` builds it from plain dicts (as stored in run records), refusing unknown fields."""
+
+    @classmethod
+    def from_dict(cls, d: dict[str, Any] | None) -> Any:
+        d = dict(d or {})
+        if isinstance(d.get("moppo"), dict):
+            d["moppo"] = config_from_dict(MOPPOConfig, d["moppo"])
+        return config_from_dict(cls, d)
