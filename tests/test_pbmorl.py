@@ -119,3 +119,12 @@ def test_translation_only_in_query_rounds_and_counts_per_policy():
     # the EP starts with the policies seeding ends with
     first_round = [p for p in r.points if p.iteration == 0]
     assert len(first_round) == 6
+
+
+def test_pbmorl_on_mmsd_ref():
+    budget, cfg = tiny("MMSD-ref-v1")
+    cfg["moppo"] = {"num_minibatches": 4, "update_epochs": 1, "torch_threads": 1}
+    r = PBMORL().run("MMSD-ref-v1", Budget(21 * 512 * 5), seed=0,
+                     decision_maker=SimulatedDM(prefers_objective(2)), config=cfg,
+                     progress=False)
+    assert r.status == "ok" and len(r.queries) == 4 and len(r.ep_objectives) > 0
