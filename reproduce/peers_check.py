@@ -1,0 +1,114 @@
+"""A short measured comparison of the implemented peers with PBMORL on one MuJoCo task
+(``python -m reproduce.peers_check``).
+
+Every algorithm runs with its default configuration at the same small budget and seeds, with a
+simulated decision maker preferring one objective (a-priori methods read its weights; RA and
+PGMORL ignore it); ε* and ε̄ of each output set (in thousands for MuJoCo) are tabulated beside the
+paper's ε* for PBMORL and the peer (Tables 6–7, 8×10^6 env steps). Each run is stored under
+``results/peers_check/runs/`` and skipped when present.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+from collections.abc import Sequence
+
+import numpy as np
+import pandas as pd
+
+import envs
+from baselines.meta_morl import METAMORL
+from baselines.mompo import MOMPO
+from baselines.moral import MORAL
+from baselines.pgmorl import PGMORL
+from baselines.ra import RA
+from pbmorl.algorithm import PBMORL
+from pbmorl.decision import SimulatedDM, prefers_objective
+from pbmorl.interface import Budget, RunResult
+from pbmorl.metrics import eps_bar, eps_star
+
+__all__ = ["main"]
+
+ALGORITHMS = {"PBMORL": PBMORL, "RA": RA, "PGMORL": PGMORL, "MORAL": MORAL, "MOMPO": MOMPO,
+              "META-MORL": METAMORL}
+PAPER = os.path.join(os.path.dirname(__file__), "..", "..", "shared", "paper", "tables")
+
+
+def _paper_eps_star(task: str, pref: str) -> dict[str, float]:
+    out: dict[str, float] = {}
+    for n in (6, 7):
+        path = os.path.join(PAPER, f"table{n:02d}.csv")
+        if not os.path.exists(path):
+            continue
+        t = pd.read_csv(path)
+        t = t[(t.env == task.replace("MO-", "")) & (t.preferred_objective == pref)
+              & (t.metric == "eps_star")]
+        for _, row in t.iterrows():
+            out.setdefault(row.algorithm, float(row["mean"]))
+    return out
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="python -m reproduce.peers_check", description=__doc__,
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--task", default="MO-Swimmer-v2", choices=list(envs.MUJOCO_TASK_IDS))
+    parser.add_argument("--prefers", type=int, default=1, help="preferred objective, 1-based")
+    parser.add_argument("--env-steps", type=int, default=200_000)
+    parser.add_argument("--seeds", nargs="+", type=int, default=[0, 1, 2])
+    parser.add_argument("--queries", type=int, default=40)
+    parser.add_argument("--out", default=os.path.join("results", "peers_check"))
+    args = parser.parse_args(argv)
+    spec = envs.task_spec(args.task)
+    pref = args.prefers - 1
+    if not 0 <= pref < spec.n_obj:
+        parser.error(f"--prefers must be in 1..{spec.n_obj}")
+    assert spec.golden is not None
+    os.makedirs(os.path.join(args.out, "runs"), exist_ok=True)
+    rows = []
+    for name, cls in ALGORITHMS.items():
+        for seed in args.seeds:
+            path = os.path.join(args.out, "runs", f"{name}_{args.task}_f{args.prefers}_seed{seed}"
+                                f"_{args.env_steps}.json")
+            if os.path.exists(path):
+                result = RunResult.load(path)
+            else:
+                config = {"n_queries": args.queries} if name in ("PBMORL", "MORAL") else None
+                result = cls().run(args.task, Budget(args.env_steps), seed,
+                                   decision_maker=SimulatedDM(prefers_objective(pref)),
+                                   config=config, progress=False)
+                result.save(path)
+            F = result.ep_objectives
+            rows.append({"algorithm": name, "seed": seed,
+                         "eps_star": eps_star(F, pref, spec.golden[pref], spec.eps_scale),
+                         "eps_bar": eps_bar(F, pref, spec.golden[pref], spec.eps_scale),
+                         "ep_size": len(F), "wall_time_s": result.wall_time_s})
+            print(name, seed, f"eps* {rows[-1]['eps_star']:.3f}", flush=True)
+    df = pd.DataFrame(rows)
+    paper = _paper_eps_star(args.task, f"f{args.prefers}")
+    command = ("python -m reproduce.peers_check " + " ".join(
+        sys.argv[1:] if argv is None else list(argv))).strip()
+    lines = [f"# Peers on {args.task}, DM prefers f{args.prefers}, {args.env_steps:,} env steps, "
+             f"seeds {args.seeds}", "", f"Command: `{command}`. ε in thousands; lower is better.",
+             "", "| algorithm | ε* mean (std) | ε̄ mean (std) | EP size | s per run | "
+             "paper ε* (8×10^6 steps) |", "|---|---|---|---|---|---|"]
+    for name in ALGORITHMS:
+        g = df[df.algorithm == name]
+        ref = paper.get(name)
+        lines.append(f"| {name} | {g.eps_star.mean():.3f} ({g.eps_star.std(ddof=1):.3f}) | "
+                     f"{g.eps_bar.mean():.3f} ({g.eps_bar.std(ddof=1):.3f}) | "
+                     f"{g.ep_size.mean():.1f} | {g.wall_time_s.mean():.0f} | "
+                     f"{'—' if ref is None or np.isnan(ref) else f'{ref:.3f}'} |")
+    md = "\n".join(lines) + "\n"
+    with open(os.path.join(args.out, "table.md"), "w") as fh:
+        fh.write(md)
+    with open(os.path.join(args.out, "table.csv"), "w") as fh:
+        fh.write(f"# command: {command}\n")
+        df.to_csv(fh, index=False)
+    print(md)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
