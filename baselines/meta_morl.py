@@ -78,7 +78,7 @@ class METAMORL:
 
     def run(self, task_id: str, budget: Budget, seed: int, decision_maker: Any = None,
             config: METAMORLConfig | dict | None = None, progress: bool = True) -> RunResult:
-        cfg = config if isinstance(config, METAMORLConfig) else METAMORLConfig.from_dict(config)
+        cfg = METAMORLConfig.coerce(config)
         if not 0.0 < cfg.meta_share < 1.0:
             raise ValueError(f"meta_share must be in (0, 1), got {cfg.meta_share}")
         spec = envs.task_spec(task_id)

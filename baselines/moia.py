@@ -145,7 +145,8 @@ class MOIA:
             raise ValueError(f"MOIA: budget {total} env steps is below one initialisation and "
                              f"one generation ({(cfg.n_archive + cfg.n_clones) * T} steps)")
         rng = np.random.default_rng(seed)
-        rec = RunRecorder(self.name, task_id, seed, budget, cfg, spec.n_obj)
+        # D is the output as it stands, negative components included
+        rec = RunRecorder(self.name, task_id, seed, budget, cfg, spec.n_obj, allow_negative=True)
         X = rng.uniform(-1.0, 1.0, size=(cfg.n_archive, genes))
         F, used = evaluate(X)
         rec.train_env_steps += used
@@ -173,7 +174,6 @@ class MOIA:
             keep = nondominated_mask(allF)
             X, F = _truncate(allX[keep], allF[keep], cfg.n_archive)
             hv_history.append(hypervolume(F))
-        rec.archive.allow_negative = True  # D is the output as it stands
         rec.archive.offer(F, np.zeros_like(F))  # no weights: recorded as zeros
         rec.points = [EvaluatedPoint(tuple(map(float, f)), (0.0,) * spec.n_obj,
                                      rec.train_env_steps, int(generations), i)

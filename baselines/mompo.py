@@ -153,7 +153,7 @@ class MOMPO:
 
     def run(self, task_id: str, budget: Budget, seed: int, decision_maker: Any = None,
             config: MOMPOConfig | dict | None = None, progress: bool = True) -> RunResult:
-        cfg = config if isinstance(config, MOMPOConfig) else MOMPOConfig.from_dict(config)
+        cfg = MOMPOConfig.coerce(config)
         spec = envs.task_spec(task_id)
         m = spec.n_obj
         w = a_priori_weights(decision_maker, m, cfg.weight_floor)

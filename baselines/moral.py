@@ -114,7 +114,7 @@ class MORAL:
 
     def run(self, task_id: str, budget: Budget, seed: int, decision_maker: Any = None,
             config: MORALConfig | dict | None = None, progress: bool = True) -> RunResult:
-        cfg = config if isinstance(config, MORALConfig) else MORALConfig.from_dict(config)
+        cfg = MORALConfig.coerce(config)
         if decision_maker is None:
             raise ValueError("MORAL needs a decision maker (e.g. pbmorl.decision.SimulatedDM)")
         spec = envs.task_spec(task_id)

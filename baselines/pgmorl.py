@@ -200,7 +200,7 @@ class PGMORL:
 
     def run(self, task_id: str, budget: Budget, seed: int, decision_maker: Any = None,
             config: PGMORLConfig | dict | None = None, progress: bool = True) -> RunResult:
-        cfg = config if isinstance(config, PGMORLConfig) else PGMORLConfig.from_dict(config)
+        cfg = PGMORLConfig.coerce(config)
         spec = envs.task_spec(task_id)
         m = spec.n_obj
         weights = das_dennis(m, cfg.weight_divisions)

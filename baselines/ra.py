@@ -49,7 +49,7 @@ class RA:
 
     def run(self, task_id: str, budget: Budget, seed: int, decision_maker: Any = None,
             config: RAConfig | dict | None = None, progress: bool = True) -> RunResult:
-        cfg = config if isinstance(config, RAConfig) else RAConfig.from_dict(config)
+        cfg = RAConfig.coerce(config)
         spec = envs.task_spec(task_id)
         weights = das_dennis(spec.n_obj, cfg.weight_divisions)
         moppo_cfg = cfg.moppo.resolve(task_id)

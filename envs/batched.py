@@ -220,10 +220,13 @@ class BatchedMujocoEnv(BatchedEnv):
         self._ctrl = self.batch.bind("ctrl")
         self._sim = {name: self.batch.bind(name) for name in ("qpos", "qvel", *self.kernel.derived)}
         self._warnings = self.batch.warning  # live (B, nwarning, 2) counters
+        lo, hi = min(divergence_warnings), max(divergence_warnings) + 1
+        assert list(range(lo, hi)) == sorted(divergence_warnings)
+        self._divergence = slice(lo, hi)  # contiguous: a view, no fancy indexing per step
         self._position = self.kernel.position(self._sim).copy()  # speed reference, (B, k)
 
     def _divergence_counts(self) -> np.ndarray:
-        return self._warnings[:, list(divergence_warnings), 1].sum(axis=1)
+        return self._warnings[:, self._divergence, 1].sum(axis=1)
 
     def _subset(self, ids: np.ndarray) -> dict[str, np.ndarray]:
         return {name: arr[ids] for name, arr in self._sim.items()}

@@ -158,7 +158,7 @@ class PBMORL:
 
     def run(self, task_id: str, budget: Budget, seed: int, decision_maker: Any = None,
             config: PBMORLConfig | dict | None = None, progress: bool = True) -> RunResult:
-        cfg = config if isinstance(config, PBMORLConfig) else PBMORLConfig.from_dict(config)
+        cfg = PBMORLConfig.coerce(config)
         cfg.validate()
         if decision_maker is None:
             raise ValueError("PBMORL needs a decision maker (e.g. pbmorl.decision.SimulatedDM)")

@@ -142,6 +142,11 @@ class WithMOPPO:
     ``from_dict`` builds it from plain dicts (as stored in run records), refusing unknown fields."""
 
     @classmethod
+    def coerce(cls, config: Any) -> Any:
+        """``config`` itself if it is one, else built by :meth:`from_dict` (None: defaults)."""
+        return config if isinstance(config, cls) else cls.from_dict(config)
+
+    @classmethod
     def from_dict(cls, d: dict[str, Any] | None) -> Any:
         d = dict(d or {})
         if isinstance(d.get("moppo"), dict):

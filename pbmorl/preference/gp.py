@@ -25,40 +25,12 @@ import numpy as np
 from scipy.linalg import cho_factor, cho_solve, lu_factor, lu_solve
 from scipy.special import log_ndtr
 
+from pbmorl.preference.common import UnitBox, check_comparisons, check_points
+
 __all__ = ["PreferenceGP", "EvidenceSelectedGP", "check_comparisons"]
 
 _SQRT2 = np.sqrt(2.0)
 _LOG_SQRT_2PI = 0.5 * np.log(2.0 * np.pi)
-
-
-def check_comparisons(comparisons: object, n: int) -> np.ndarray:
-    """Validate a (k, 3) integer array of rows (i, j, outcome); returns it as int64.
-
-    Raises:
-        ValueError: wrong shape or dtype, an index outside [0, n), a self-comparison, or an
-            outcome other than +1 (X[i] preferred), −1 (X[j] preferred) or 0 (indifferent).
-    """
-    c = np.asarray(comparisons)
-    if c.size == 0:
-        return np.zeros((0, 3), dtype=np.int64)
-    if c.ndim != 2 or c.shape[1] != 3:
-        raise ValueError(f"comparisons must have shape (k, 3), got {c.shape}")
-    if c.dtype.kind not in "iu":
-        if c.dtype.kind == "f" and np.isfinite(c).all() and (c == np.round(c)).all():
-            c = c.astype(np.int64)
-        else:
-            raise ValueError(f"comparisons must be integers, got dtype {c.dtype}")
-    c = c.astype(np.int64)
-    if (c[:, :2] < 0).any() or (c[:, :2] >= n).any():
-        bad = int(np.flatnonzero(((c[:, :2] < 0) | (c[:, :2] >= n)).any(axis=1))[0])
-        raise ValueError(f"comparison {bad} has an index outside [0, {n}): {c[bad].tolist()}")
-    if (c[:, 0] == c[:, 1]).any():
-        bad = int(np.flatnonzero(c[:, 0] == c[:, 1])[0])
-        raise ValueError(f"comparison {bad} compares point {c[bad, 0]} with itself")
-    if not np.isin(c[:, 2], (-1, 0, 1)).all():
-        bad = int(np.flatnonzero(~np.isin(c[:, 2], (-1, 0, 1)))[0])
-        raise ValueError(f"comparison {bad} has outcome {c[bad, 2]}; expected +1, -1 or 0")
-    return c
 
 
 def _log_phi(z: np.ndarray) -> np.ndarray:
@@ -103,7 +75,7 @@ class PreferenceGP:
 
     # --- kernel -----------------------------------------------------------------------------
     def _scale(self, X: np.ndarray) -> np.ndarray:
-        return (X - self._lo) / self._span
+        return self._box(X)
 
     def _kernel(self, A: np.ndarray, B: np.ndarray) -> np.ndarray:
         d2 = (A * A).sum(1)[:, None] + (B * B).sum(1)[None, :] - 2.0 * A @ B.T
@@ -150,25 +122,12 @@ class PreferenceGP:
         passes the bounds of every objective vector seen so far (method.md), so that candidates
         that were never queried still fall inside the box.
         """
-        X = np.asarray(X, dtype=np.float64)
-        if X.ndim != 2 or len(X) == 0:
-            raise ValueError(f"X must be a non-empty (n, m) array, got shape {X.shape}")
-        if not np.isfinite(X).all():
-            raise ValueError("X contains NaN or inf objective vectors")
+        X = check_points(X)
         c = check_comparisons(comparisons, len(X))
         if (c[:, 2] == 0).any() and self.tie_margin == 0:
             raise ValueError("indifferent answers need tie_margin > 0 (P(≃) is 0 otherwise)")
         self._n = len(X)
-        if self.normalize:
-            lo, hi = X.min(axis=0), X.max(axis=0)
-            if bounds is not None:
-                lo = np.minimum(lo, np.asarray(bounds[0], dtype=np.float64))
-                hi = np.maximum(hi, np.asarray(bounds[1], dtype=np.float64))
-            self._lo = lo
-            span = hi - self._lo
-            self._span = np.where(span > 0, span, 1.0)
-        else:
-            self._lo, self._span = np.zeros(X.shape[1]), np.ones(X.shape[1])
+        self._box = UnitBox(X, bounds) if self.normalize else UnitBox.identity(X.shape[1])
         self._Xs = self._scale(X)
         # orient every strict comparison winner-first; ties keep (i, j)
         win_j = c[:, 2] == -1

@@ -14,7 +14,7 @@ import numpy as np
 from scipy.special import log_ndtr
 from scipy.stats import dirichlet
 
-from pbmorl.preference.gp import check_comparisons
+from pbmorl.preference.common import UnitBox, check_comparisons, check_points, strict_differences
 
 __all__ = ["LinearWeightPosterior"]
 
@@ -35,20 +35,12 @@ class LinearWeightPosterior:
 
     def fit(self, X: np.ndarray, comparisons: np.ndarray,
             bounds: tuple[np.ndarray, np.ndarray] | None = None) -> LinearWeightPosterior:
-        X = np.asarray(X, dtype=np.float64)
-        if X.ndim != 2 or not np.isfinite(X).all():
-            raise ValueError("X must be a finite (n, m) array")
+        X = check_points(X)
         c = check_comparisons(comparisons, len(X))
         m = X.shape[1]
-        lo, hi = X.min(axis=0), X.max(axis=0)
-        if bounds is not None:  # the bounds of every vector seen so far, as for the GP
-            lo, hi = np.minimum(lo, bounds[0]), np.maximum(hi, bounds[1])
-        self._lo = lo
-        span = hi - self._lo
-        self._span = np.where(span > 0, span, 1.0)
-        Xs = (X - self._lo) / self._span
-        strict = c[c[:, 2] != 0]
-        diff = (Xs[strict[:, 0]] - Xs[strict[:, 1]]) * strict[:, 2:3]
+        self._box = UnitBox(X, bounds)  # widened to every vector seen so far, as for the GP
+        Xs = self._box(X)
+        diff = strict_differences(Xs, c)
         rng = np.random.default_rng(self.seed)
         w = np.full(m, 1.0 / m)
         lp = self._log_post(w, diff)
@@ -71,5 +63,5 @@ class LinearWeightPosterior:
         if self.samples is None:
             raise RuntimeError("LinearWeightPosterior: call fit() first")
         Xq = np.asarray(Xq, dtype=np.float64)
-        u = ((Xq - self._lo) / self._span) @ self.samples.T  # (q, S)
+        u = self._box(Xq) @ self.samples.T  # (q, S)
         return u.mean(axis=1), u.var(axis=1)

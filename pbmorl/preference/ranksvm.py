@@ -11,7 +11,7 @@ from __future__ import annotations
 import numpy as np
 from sklearn.svm import LinearSVC
 
-from pbmorl.preference.gp import check_comparisons
+from pbmorl.preference.common import UnitBox, check_comparisons, check_points, strict_differences
 
 __all__ = ["RankSVM"]
 
@@ -27,22 +27,14 @@ class RankSVM:
 
     def fit(self, X: np.ndarray, comparisons: np.ndarray,
             bounds: tuple[np.ndarray, np.ndarray] | None = None) -> RankSVM:
-        X = np.asarray(X, dtype=np.float64)
-        if X.ndim != 2 or not np.isfinite(X).all():
-            raise ValueError("X must be a finite (n, m) array")
+        X = check_points(X)
         c = check_comparisons(comparisons, len(X))
-        lo, hi = X.min(axis=0), X.max(axis=0)
-        if bounds is not None:  # the bounds of every vector seen so far, as for the GP
-            lo, hi = np.minimum(lo, bounds[0]), np.maximum(hi, bounds[1])
-        self._lo = lo
-        span = hi - self._lo
-        self._span = np.where(span > 0, span, 1.0)
-        Xs = (X - self._lo) / self._span
-        strict = c[c[:, 2] != 0]
-        if len(strict) == 0:
+        self._box = UnitBox(X, bounds)  # widened to every vector seen so far, as for the GP
+        Xs = self._box(X)
+        diff = strict_differences(Xs, c)  # ties carry no ranking constraint
+        if len(diff) == 0:
             self.v = np.zeros(X.shape[1])
             return self
-        diff = (Xs[strict[:, 0]] - Xs[strict[:, 1]]) * strict[:, 2:3]  # winner − loser
         data = np.concatenate([diff, -diff])
         labels = np.concatenate([np.ones(len(diff)), -np.ones(len(diff))])
         svm = LinearSVC(C=self.C, fit_intercept=False, loss="hinge", dual=True,
@@ -55,5 +47,5 @@ class RankSVM:
         if self.v is None:
             raise RuntimeError("RankSVM: call fit() first")
         Xq = np.asarray(Xq, dtype=np.float64)
-        u = ((Xq - self._lo) / self._span) @ self.v
+        u = self._box(Xq) @ self.v
         return u, np.zeros(len(Xq))
