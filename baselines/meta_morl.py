@@ -98,7 +98,7 @@ class METAMORL:
         meta = MOPPO(task_id, rng.dirichlet(np.ones(m), size=K), moppo_cfg, seed=seed,
                      total_iterations=meta_steps * cfg.inner_iterations,
                      env_options=cfg.env_options)
-        rec = RunRecorder(self.name, task_id, seed, budget, cfg, m, allow_negative=True)
+        rec = RunRecorder(self.name, task_id, seed, budget, cfg, m)
         rec.extra.update({"meta_steps": meta_steps, "fine_tuning_iterations": fine_iters,
                           "weights": w_dm.tolist()})
         state = _meta_state(meta)

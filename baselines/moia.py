@@ -146,7 +146,7 @@ class MOIA:
                              f"one generation ({(cfg.n_archive + cfg.n_clones) * T} steps)")
         rng = np.random.default_rng(seed)
         # D is the output as it stands, negative components included
-        rec = RunRecorder(self.name, task_id, seed, budget, cfg, spec.n_obj, allow_negative=True)
+        rec = RunRecorder(self.name, task_id, seed, budget, cfg, spec.n_obj)
         X = rng.uniform(-1.0, 1.0, size=(cfg.n_archive, genes))
         F, used = evaluate(X)
         rec.train_env_steps += used

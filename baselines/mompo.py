@@ -168,7 +168,7 @@ class MOMPO:
                         env_options=cfg.env_options)
         rule = _MOMPORule(eps, cfg)
         trainer.update_rule = rule
-        rec = RunRecorder(self.name, task_id, seed, budget, cfg, m, allow_negative=True)
+        rec = RunRecorder(self.name, task_id, seed, budget, cfg, m)
         rec.extra.update({"epsilon": eps.tolist(), "weights": w.tolist()})
         try:
             for it in tqdm(range(iterations), desc=f"MOMPO {task_id} seed {seed}",

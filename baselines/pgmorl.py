@@ -19,7 +19,8 @@ shared MOPPO core, as baselines.md §2 and tasks.md §7 specify it.
   mean change.
 - Performance buffers: 2-D, 100 angular buckets over [0, π/2]; 3-D, 210 Das–Dennis directions;
   2 points farthest from the origin per bucket; points with a component ≤ 0 are ignored.
-- No decision maker (a-posteriori method); the output set is the EP.
+- No decision maker (a-posteriori method); the output set is the EP, which, like PGMORL's,
+  drops points with a negative component (its hypervolume's reference point is the origin).
 
 Simplified ("lite"): K stays the warm-up grid's size every generation; the 3-D candidates are
 random simplex weights within 45° rather than PGMORL's grid at Δw/2; no sparsity-aware buffer
@@ -218,7 +219,7 @@ class PGMORL:
         alpha = cfg.alpha if cfg.alpha is not None else _ALPHA.get(task_id, 1.0)
         trainer = MOPPO(task_id, weights, moppo_cfg, seed=seed,
                         total_iterations=warm + generations * gen, env_options=cfg.env_options)
-        rec = RunRecorder(self.name, task_id, seed, budget, cfg, m)
+        rec = RunRecorder(self.name, task_id, seed, budget, cfg, m, allow_negative=False)
         model, buffers = PredictionModel(m), PerformanceBuffers(m)
         rng = np.random.default_rng(np.random.SeedSequence([seed, 13]))
         bar = tqdm(total=warm + generations * gen, disable=not progress, unit="it",

@@ -63,7 +63,7 @@ class RA:
                 f"{moppo_cfg.num_envs} envs × {moppo_cfg.num_steps} steps)")
         trainer = MOPPO(task_id, weights, moppo_cfg, seed=seed, total_iterations=iterations,
                         env_options=cfg.env_options)
-        rec = RunRecorder(self.name, task_id, seed, budget, cfg, spec.n_obj, allow_negative=True)
+        rec = RunRecorder(self.name, task_id, seed, budget, cfg, spec.n_obj)
         bar = tqdm(range(iterations), desc=f"RA {task_id} seed {seed}", disable=not progress,
                    unit="it")
         for it in bar:

@@ -189,7 +189,7 @@ class PBMORL:
                         env_options=cfg.env_options)
         # the EP keeps points with a negative component (method.md: PGMORL's dropping of them is
         # a defect of the reference code not to reproduce)
-        rec = RunRecorder(self.name, task_id, seed, budget, cfg, spec.n_obj, allow_negative=True)
+        rec = RunRecorder(self.name, task_id, seed, budget, cfg, spec.n_obj)
         rec.extra.update({"seeding_iterations": seeding_iters, "rounds": rounds,
                           "query_schedule": schedule.tolist(), "predictions": []})
         rng = np.random.default_rng(np.random.SeedSequence([seed, 7]))

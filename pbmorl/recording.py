@@ -22,10 +22,14 @@ STOPS = (MOPPODivergedError, DecisionMakerStopped, KeyboardInterrupt)
 
 
 class RunRecorder:
-    """Collects the evaluated points, the EP and the step counts of one run."""
+    """Collects the evaluated points, the EP and the step counts of one run.
+
+    The EP keeps points with a negative component by default (method.md lists PGMORL's dropping of
+    them among the reference code's defects); PGMORL-lite opts out, as PGMORL's own EP does.
+    """
 
     def __init__(self, algorithm: str, task_id: str, seed: int, budget: Budget, config: Any,
-                 m: int, allow_negative: bool = False) -> None:
+                 m: int, allow_negative: bool = True) -> None:
         self.algorithm, self.task_id, self.seed, self.budget = algorithm, task_id, seed, budget
         self.config = asdict(config) if is_dataclass(config) else dict(config or {})
         self.archive = ParetoArchive(m, allow_negative=allow_negative)
