@@ -22,6 +22,7 @@ import envs
 from baselines.meta_morl import METAMORL
 from baselines.mompo import MOMPO
 from baselines.moral import MORAL
+from baselines.morl_adaptation import MORLAdaptation
 from baselines.pgmorl import PGMORL
 from baselines.ra import RA
 from pbmorl.algorithm import PBMORL
@@ -32,7 +33,7 @@ from pbmorl.metrics import eps_bar, eps_star
 __all__ = ["main"]
 
 ALGORITHMS = {"PBMORL": PBMORL, "RA": RA, "PGMORL": PGMORL, "MORAL": MORAL, "MOMPO": MOMPO,
-              "META-MORL": METAMORL}
+              "META-MORL": METAMORL, "MORL-Adaptation": MORLAdaptation}
 PAPER = os.path.join(os.path.dirname(__file__), "..", "..", "shared", "paper", "tables")
 
 

@@ -8,6 +8,7 @@ import envs
 from baselines.meta_morl import METAMORL
 from baselines.mompo import MOMPO
 from baselines.moral import MORAL
+from baselines.morl_adaptation import MORLAdaptation
 from pbmorl.decision import SimulatedDM, prefers_objective
 from pbmorl.interface import Budget, RunResult
 
@@ -22,7 +23,7 @@ def tiny(task):
 
 
 @pytest.mark.parametrize("task", ALL)
-@pytest.mark.parametrize("algo", ["MORAL", "MOMPO", "META-MORL"])
+@pytest.mark.parametrize("algo", ["MORAL", "MOMPO", "META-MORL", "MORL-Adaptation"])
 def test_peer_smoke(algo, task):
     batch, moppo = tiny(task)
     dm = SimulatedDM(prefers_objective(0))
@@ -34,6 +35,11 @@ def test_peer_smoke(algo, task):
         assert len(r.queries) == 2
     elif algo == "MOMPO":
         r = MOMPO().run(task, Budget(batch * 2), 0, dm, {"moppo": moppo}, progress=False)
+    elif algo == "MORL-Adaptation":
+        r = MORLAdaptation().run(task, Budget(batch * 2), 0, dm, {"moppo": moppo},
+                                 progress=False)
+        assert len(r.extra["final_front"]) == (
+            6 if envs.task_spec(task).n_obj == 2 else 21)
     else:
         K = 6 if envs.task_spec(task).n_obj == 2 else 21
         r = METAMORL().run(task, Budget(batch * (K + 1)), 0, dm,

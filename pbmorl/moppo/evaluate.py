@@ -13,7 +13,7 @@ import numpy as np
 
 import envs
 from pbmorl.moppo.normalize import ObsNormalizer
-from pbmorl.moppo.policy import PolicyPopulation
+from pbmorl.moppo.policy import Conditioned, PolicyPopulation
 from pbmorl.moppo.rollout import NonFiniteActionError
 
 __all__ = ["Evaluator"]
@@ -38,7 +38,7 @@ class Evaluator:
     def _reset(self) -> np.ndarray:
         return self.sim.reset(seeds=self._seeds.tolist())  # every slot sees the same seeds
 
-    def evaluate(self, policy: PolicyPopulation, obs_norm: ObsNormalizer
+    def evaluate(self, policy: PolicyPopulation | Conditioned, obs_norm: ObsNormalizer
                  ) -> tuple[np.ndarray, int]:
         """Returns (F (K, m) mean undiscounted returns, evaluation env steps used)."""
         K, E = self.K, self.episodes

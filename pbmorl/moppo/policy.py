@@ -21,7 +21,7 @@ import math
 import numpy as np
 import torch
 
-__all__ = ["PolicyPopulation", "PARAM_NAMES"]
+__all__ = ["PolicyPopulation", "Conditioned", "PARAM_NAMES"]
 
 PARAM_NAMES = ("a_w1", "a_b1", "a_w2", "a_b2", "a_w3", "a_b3", "log_std",
                "c_w1", "c_b1", "c_w2", "c_b2", "c_w3", "c_b3")
@@ -157,3 +157,44 @@ class PolicyPopulation(torch.nn.Module):
                                  f"got {arr.shape}")
             lo, hi = self.offsets[name]
             self.flat[k, lo:hi] = torch.as_tensor(arr.reshape(-1), dtype=self.dtype)
+
+
+class Conditioned:
+    """A population whose networks also read a conditioning input c (e.g. a preference w):
+    the input of slot k's copy i is [normalised obs, c_ki]. Offers the numpy passes the rollout
+    collector and the evaluator call, so they run a conditioned population unchanged.
+
+    Args:
+        policy: a population built with input size obs_dim + c_dim.
+        condition: (K, n, c_dim) or (K, 1, c_dim), broadcast over each slot's inputs.
+    """
+
+    def __init__(self, policy: PolicyPopulation, condition: np.ndarray) -> None:
+        self.policy = policy
+        self.condition = np.asarray(condition)
+        if self.condition.ndim != 3 or self.condition.shape[0] != policy.K:
+            raise ValueError(f"condition must be (K={policy.K}, n, c_dim), "
+                             f"got {self.condition.shape}")
+
+    def inputs(self, obs: np.ndarray) -> np.ndarray:
+        """(…, K, n, obs_dim) observations → (…, K, n, obs_dim + c_dim) network inputs."""
+        c = np.broadcast_to(self.condition.astype(obs.dtype, copy=False),
+                            obs.shape[:-1] + self.condition.shape[-1:])
+        x = np.concatenate([obs, c], axis=-1)
+        if x.shape[-1] != self.policy.obs_dim:
+            raise ValueError(f"inputs have {x.shape[-1]} features, the population reads "
+                             f"{self.policy.obs_dim}")
+        return x
+
+    def numpy_view(self, name: str) -> np.ndarray:
+        return self.policy.numpy_view(name)
+
+    def mean_np(self, obs: np.ndarray) -> np.ndarray:
+        return self.policy.mean_np(self.inputs(obs))
+
+    def value_np(self, obs: np.ndarray) -> np.ndarray:
+        return self.policy.value_np(self.inputs(obs))
+
+    def act_np(self, obs: np.ndarray, rng: np.random.Generator
+               ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        return self.policy.act_np(self.inputs(obs), rng)

@@ -23,7 +23,7 @@ from pbmorl.moppo.evaluate import Evaluator
 from pbmorl.moppo.gae import gae, scalarize_advantages, tchebycheff_weights
 from pbmorl.moppo.normalize import ObsNormalizer, ReturnNormalizer
 from pbmorl.moppo.optim import BatchedAdam
-from pbmorl.moppo.policy import PARAM_NAMES, PolicyPopulation
+from pbmorl.moppo.policy import PARAM_NAMES, Conditioned, PolicyPopulation
 from pbmorl.moppo.rollout import NonFiniteActionError, RolloutCollector
 from pbmorl.moppo.update import NonFiniteLossError, UpdateStats, ppo_update
 from pbmorl.weights import check_weights
@@ -75,11 +75,15 @@ class MOPPO:
         total_iterations: length of the linear learning-rate schedule, in iterations.
         env_options: options passed to the simulator (e.g. MMSD preset fields).
         nthread: physics threads of the simulator (default: all usable CPUs).
+        condition_dim: size of an extra network input per env copy (0: none). With c > 0 the
+            networks read [normalised obs, c]: ``conditions`` (K, n, c) in training and
+            ``eval_conditions`` (K, 1, c) in evaluation, both zero until set (MORL-Adaptation
+            conditions on the preference).
     """
 
     def __init__(self, task_id: str, weights: np.ndarray, config: MOPPOConfig | None = None,
                  seed: int = 0, total_iterations: int = 1, env_options: dict | None = None,
-                 nthread: int | None = None) -> None:
+                 nthread: int | None = None, condition_dim: int = 0) -> None:
         self.task_id = task_id
         self.spec = envs.task_spec(task_id)
         self.cfg = (config or MOPPOConfig()).resolve(task_id)
@@ -101,8 +105,13 @@ class MOPPO:
         self.n = n
         sim = envs.make_batched(task_id, K * n, seed=int(seed), **options)
         self.obs_dim = sim.obs_dim
-        self.policy = PolicyPopulation(K, self.obs_dim, self.spec.act_dim, m, self.cfg.hidden,
-                                       self.generator, self.dtype)
+        if condition_dim < 0:
+            raise ValueError(f"condition_dim must be >= 0, got {condition_dim}")
+        self.condition_dim = int(condition_dim)
+        self.conditions = np.zeros((K, n, self.condition_dim))
+        self.eval_conditions = np.zeros((K, 1, self.condition_dim))
+        self.policy = PolicyPopulation(K, self.obs_dim + self.condition_dim, self.spec.act_dim,
+                                       m, self.cfg.hidden, self.generator, self.dtype)
         self.optimizer = BatchedAdam(list(self.policy.parameters()), eps=self.cfg.adam_eps)
         self.obs_norm = ObsNormalizer(K, self.obs_dim, self.cfg.obs_clip, self.cfg.norm_eps)
         self.ret_norm = ReturnNormalizer(K, n, m, self.cfg.gamma, self.cfg.reward_clip,
@@ -131,6 +140,10 @@ class MOPPO:
         frac = max(0.0, 1.0 - self.iteration / self.total_iterations)
         return self.cfg.learning_rate * frac
 
+    def _acting(self, condition: np.ndarray) -> PolicyPopulation | Conditioned:
+        """The population as rollouts and evaluations run it (with its conditioning inputs)."""
+        return Conditioned(self.policy, condition) if self.condition_dim else self.policy
+
     # --- training ---------------------------------------------------------------------------
     def _advantage_weights(self, seen: list[int]) -> np.ndarray:
         """w for the weighted sum. For Tchebycheff, ∂g/∂J at each slot's running mean return Ĵ:
@@ -157,9 +170,11 @@ class MOPPO:
         assert cfg.num_steps is not None and cfg.gamma is not None
         seen = self.collector.episode_counts.tolist()
         try:
-            buf = self.collector.collect(self.policy, cfg.num_steps)
+            buf = self.collector.collect(self._acting(self.conditions), cfg.num_steps)
         except NonFiniteActionError as err:
             raise MOPPODivergedError(self.task_id, err.slots, self.iteration, "actions") from err
+        if self.condition_dim:  # the update reads the network inputs
+            buf.obs = Conditioned(self.policy, self.conditions).inputs(buf.obs)
         adv, ret = gae(buf.rewards, buf.values, buf.next_values, buf.terminated, buf.done,
                        cfg.gamma, cfg.gae_lambda)
 
@@ -185,7 +200,8 @@ class MOPPO:
     def evaluate(self) -> tuple[np.ndarray, int]:
         """(F (K, m), evaluation env steps) under the evaluation protocol."""
         try:
-            F, steps = self.evaluator.evaluate(self.policy, self.obs_norm)
+            F, steps = self.evaluator.evaluate(self._acting(self.eval_conditions),
+                                               self.obs_norm)
         except NonFiniteActionError as err:
             raise MOPPODivergedError(self.task_id, err.slots, self.iteration,
                                      "evaluation actions") from err
@@ -235,7 +251,8 @@ class MOPPO:
         for i, (m1, m2) in enumerate(zip(adam["exp_avg"], adam["exp_avg_sq"], strict=True)):
             arrays[f"adam/m/{i}"], arrays[f"adam/v/{i}"] = m1, m2
         meta = {"task_id": self.task_id, "weight": self.weights[k].tolist(),
-                "obs_dim": self.obs_dim, "act_dim": self.spec.act_dim, "m": self.spec.n_obj,
+                "obs_dim": self.obs_dim, "condition_dim": self.condition_dim,
+                "act_dim": self.spec.act_dim, "m": self.spec.n_obj,
                 "hidden": self.cfg.hidden, "adam_steps": adam["steps"],
                 "format": "pbmorl-policy-v1"}
         arrays["meta"] = np.array(json.dumps(meta))
@@ -245,7 +262,9 @@ class MOPPO:
         """Load a :meth:`snapshot` (or an opened ``.npz`` of one) into slot k; returns its
         metadata. Slot k's env copies start new episodes."""
         meta = json.loads(str(arrays["meta"]))
+        meta.setdefault("condition_dim", 0)  # written before conditioning existed
         expect = {"task_id": self.task_id, "obs_dim": self.obs_dim,
+                  "condition_dim": self.condition_dim,
                   "act_dim": self.spec.act_dim, "m": self.spec.n_obj, "hidden": self.cfg.hidden}
         for key, value in expect.items():
             if meta.get(key) != value:

@@ -39,6 +39,12 @@ class RolloutBuffer:
             the final observation where an episode ended).
         rewards: (T, K, n, m) normalised rewards. raw_rewards: (T, K, n, m) raw objectives.
         terminated, done: (T, K, n) bool.
+        next_obs: (T, K, n, obs_dim) the normalised observation each step reached (the final
+            one where an episode ended), or None unless the collector's ``keep_next_obs`` is set.
+
+    A population with conditioning inputs (:class:`~pbmorl.moppo.policy.Conditioned`) extends
+    ``obs`` (not ``next_obs``) with them after collection, so that ``obs`` holds the network
+    inputs.
     """
 
     obs: np.ndarray
@@ -50,6 +56,7 @@ class RolloutBuffer:
     raw_rewards: np.ndarray
     terminated: np.ndarray
     done: np.ndarray
+    next_obs: np.ndarray | None = None
 
 
 class RolloutCollector:
@@ -75,6 +82,7 @@ class RolloutCollector:
         self.episode_returns: list[deque[np.ndarray]] = [deque(maxlen=_KEEP) for _ in range(K)]
         self.episode_counts = np.zeros(K, dtype=np.int64)
         self.episode_lengths: deque[int] = deque(maxlen=_KEEP)
+        self.keep_next_obs = False  # an envelope target needs V(s', w') for other w'
 
     def returns_since(self, k: int, count: int) -> list[np.ndarray]:
         """Returns of slot k's episodes that ended after its first ``count`` episodes (at most
@@ -105,6 +113,7 @@ class RolloutCollector:
             next_values=np.zeros((T, K, n, m)), rewards=np.zeros((T, K, n, m)),
             raw_rewards=np.zeros((T, K, n, m)), terminated=np.zeros((T, K, n), bool),
             done=np.zeros((T, K, n), bool),
+            next_obs=np.zeros((T, K, n, d), dt) if self.keep_next_obs else None,
         )
         for t in range(T):
             act_np, logp, value_np = policy.act_np(self.obs, self.rng)
@@ -125,8 +134,13 @@ class RolloutCollector:
             self.raw_obs = step.obs.reshape(K, n, d)
             self.obs = self.obs_norm.normalize(self.raw_obs, update=True)
             truncated = (step.truncated & ~step.terminated).reshape(K, n)
-            if truncated.any():  # bootstrap from the state the episode reached
+            final = None
+            if truncated.any() or buf.next_obs is not None:  # the state the episode reached
                 final = self.obs_norm.normalize(step.final_obs.reshape(K, n, d), update=False)
+                final = np.where(done[..., None], final, self.obs)
+            if buf.next_obs is not None:
+                buf.next_obs[t] = final
+            if truncated.any():  # bootstrap from it
                 buf.next_values[t][truncated] = policy.value_np(final)[truncated]
             for i, ret in zip(step.episodes.index, step.episodes.returns, strict=True):
                 self.episode_returns[i // n].append(ret)

@@ -41,7 +41,8 @@ class UpdateStats:
 def ppo_update(policy: PolicyPopulation, optimizer: BatchedAdam, cfg: MOPPOConfig, lr: float,
                obs: torch.Tensor, actions: torch.Tensor, old_log_probs: torch.Tensor,
                advantages: torch.Tensor, returns: torch.Tensor, old_values: torch.Tensor,
-               generator: torch.Generator) -> UpdateStats:
+               generator: torch.Generator,
+               envelope: tuple[torch.Tensor, float] | None = None) -> UpdateStats:
     """Run ``update_epochs`` epochs of minibatch updates.
 
     Args:
@@ -49,6 +50,9 @@ def ppo_update(policy: PolicyPopulation, optimizer: BatchedAdam, cfg: MOPPOConfi
         actions: (K, N, act_dim). old_log_probs: (K, N). advantages: (K, N) standardised.
         returns, old_values: (K, N, m) in normalised units.
         lr: the learning rate of this iteration.
+        envelope: (ŵ (K, N, m), β) for the envelope critic loss of Yang et al. (2019):
+            β·½(ŵ·V − ŵ·R)² + (1 − β)·(the clipped vector loss above), ŵ each transition's
+            preference in normalised units. None: the vector loss alone.
     """
     K, N = old_log_probs.shape
     mb = N // cfg.num_minibatches
@@ -57,6 +61,8 @@ def ppo_update(policy: PolicyPopulation, optimizer: BatchedAdam, cfg: MOPPOConfi
     params = list(policy.parameters())
     # one (K, N, F) table, so that each minibatch is a single gather
     parts = [obs, actions, old_log_probs[..., None], advantages[..., None], returns, old_values]
+    if envelope is not None:
+        parts.append(envelope[0])
     widths = [p.shape[-1] for p in parts]
     table = torch.cat(parts, dim=-1)
     sums = {k: torch.zeros(K, dtype=torch.float64) for k in ("pl", "vl", "ent", "kl", "cf")}
@@ -66,7 +72,7 @@ def ppo_update(policy: PolicyPopulation, optimizer: BatchedAdam, cfg: MOPPOConfi
         for start in range(0, N, mb):
             idx = perm[:, start:start + mb]
             rows = torch.gather(table, 1, idx[..., None].expand(-1, -1, table.shape[-1]))
-            o, a, old_lp, adv, ret, old_v = torch.split(rows, widths, dim=-1)
+            o, a, old_lp, adv, ret, old_v, *w_hat = torch.split(rows, widths, dim=-1)
             old_lp, adv = old_lp[..., 0], adv[..., 0]
 
             new_lp = policy.log_prob(policy.mean(o), a)
@@ -78,6 +84,10 @@ def ppo_update(policy: PolicyPopulation, optimizer: BatchedAdam, cfg: MOPPOConfi
             v_clipped = old_v + (v - old_v).clamp(-clip, clip)
             value_loss = 0.5 * torch.maximum((v - ret) ** 2,
                                              (v_clipped - ret) ** 2).mean(dim=(1, 2))
+            if envelope is not None:  # the scalarised part of the envelope loss
+                beta = envelope[1]
+                scalar_err = ((v - ret) * w_hat[0]).sum(-1)
+                value_loss = beta * 0.5 * (scalar_err ** 2).mean(dim=1) + (1 - beta) * value_loss
             entropy = policy.entropy()
             loss = policy_loss + cfg.vf_coef * value_loss - cfg.ent_coef * entropy  # (K,)
             finite = torch.isfinite(loss)
