@@ -1,0 +1,102 @@
+"""The three budgets of every table and figure, in one place (printed with every output).
+
+- ``paper``: the paper's Table 4: 8×10^6 training env steps on MuJoCo (m = 2 and 3), 4×10^6 on
+  MMSD, 40 decision-maker queries, seeding 5% (MuJoCo) or 1% (MMSD) of the budget, 6 or 21
+  subtasks, PGMORL's MOPPO settings per task; 10 seeds. For a cluster (``--executor ray``).
+- ``small``: what one 2-core machine finishes in a few hours per table: 5×10^5 env steps on
+  MuJoCo (1/16 of the paper's) and 2×10^5 on MMSD (1/20), 40 queries, 3 seeds, and MOPPO rollouts
+  of 512 steps per copy instead of 2048 on MuJoCo, so that the short budget still allows the
+  query rounds that 40 queries need (at most one query per policy and round).
+- ``smoke``: what CI runs, the whole of Table 6 in minutes: a few MOPPO iterations of tiny
+  batches, 2 queries, 1 seed. Its numbers check the pipeline, not the method.
+
+Everything else (seeding share, subtask counts, algorithm hyperparameters) is the algorithms'
+defaults. The budget counts training env steps of all policies together (method.md, "Budget");
+evaluation steps are counted separately and not charged.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+import envs
+
+__all__ = ["BudgetLevel", "BUDGETS", "get_budget", "setting_of"]
+
+
+def setting_of(task_id: str) -> str:
+    """Table 4's column of a task: ``"mujoco2"``, ``"mujoco3"`` or ``"mmsd"``."""
+    spec = envs.task_spec(task_id)
+    if spec.kind == "mmsd":
+        return "mmsd"
+    return f"mujoco{spec.n_obj}"
+
+
+@dataclass(frozen=True)
+class BudgetLevel:
+    """One budget.
+
+    Attributes:
+        name: ``smoke``, ``small`` or ``paper``.
+        env_steps: training env steps of a run, per Table 4 column (:func:`setting_of`).
+        n_queries: decision-maker queries of the query-based methods (PBMORL, MORAL).
+        seeds: default number of seeds (0 … seeds − 1).
+        moppo: MOPPO overrides per Table 4 column, applied to every MOPPO-based algorithm.
+        overrides: further config overrides per algorithm (e.g. MORAL's posterior samples).
+        description: one line printed with every output.
+    """
+
+    name: str
+    env_steps: dict[str, int]
+    n_queries: int
+    seeds: int
+    moppo: dict[str, dict[str, Any]] = field(default_factory=dict)
+    overrides: dict[str, dict[str, Any]] = field(default_factory=dict)
+    description: str = ""
+
+    def steps(self, task_id: str) -> int:
+        return self.env_steps[setting_of(task_id)]
+
+    def moppo_for(self, task_id: str) -> dict[str, Any]:
+        return dict(self.moppo.get(setting_of(task_id), {}))
+
+    def summary(self) -> str:
+        """A line for outputs: the steps per column, queries, seeds and MOPPO overrides."""
+        steps = ", ".join(f"{k} {v:,}" for k, v in self.env_steps.items())
+        moppo = "; ".join(f"{k}: {v}" for k, v in self.moppo.items()) or "task defaults"
+        return (f"budget {self.name}: env steps per run ({steps}); {self.n_queries} queries; "
+                f"{self.seeds} seed(s); MOPPO overrides: {moppo}")
+
+
+_SMOKE_MUJOCO = {"num_envs": 2, "num_steps": 64, "num_minibatches": 4, "update_epochs": 1,
+                 "torch_threads": 1}
+_SMOKE_MMSD = {"num_steps": 128, "num_minibatches": 4, "update_epochs": 1, "torch_threads": 1}
+_ONE_THREAD = {"torch_threads": 1}  # runs are reproducible per thread count: fix it
+
+BUDGETS: dict[str, BudgetLevel] = {
+    "smoke": BudgetLevel(
+        "smoke", {"mujoco2": 3_000, "mujoco3": 8_100, "mmsd": 8_100}, n_queries=2, seeds=1,
+        moppo={"mujoco2": _SMOKE_MUJOCO, "mujoco3": _SMOKE_MUJOCO, "mmsd": _SMOKE_MMSD},
+        overrides={"MORAL": {"n_samples": 200, "warmup": 50},
+                   "MOIA": {"n_archive": 20, "n_active": 4, "n_clones": 8}},
+        description="CI: checks the pipeline end to end, not the method"),
+    "small": BudgetLevel(
+        "small", {"mujoco2": 500_000, "mujoco3": 500_000, "mmsd": 200_000}, n_queries=40,
+        seeds=3, moppo={"mujoco2": {"num_steps": 512, **_ONE_THREAD},
+                        "mujoco3": {"num_steps": 512, **_ONE_THREAD}, "mmsd": _ONE_THREAD},
+        description="one 2-core machine, a few hours per table"),
+    "paper": BudgetLevel(
+        "paper", {"mujoco2": 8_000_000, "mujoco3": 8_000_000, "mmsd": 4_000_000},
+        n_queries=40, seeds=10,
+        moppo={"mujoco2": _ONE_THREAD, "mujoco3": _ONE_THREAD, "mmsd": _ONE_THREAD},
+        description="the paper's Table 4, for a cluster"),
+}
+
+
+def get_budget(name: str) -> BudgetLevel:
+    """The budget called ``name``, or a ValueError listing the known ones."""
+    try:
+        return BUDGETS[name]
+    except KeyError:
+        raise ValueError(f"unknown budget {name!r}; known: {', '.join(BUDGETS)}") from None

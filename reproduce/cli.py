@@ -1,0 +1,124 @@
+"""The command line every table and figure module shares:
+
+    python -m reproduce.<name> [--budget smoke|small|paper] [--seeds K] [--executor local|ray]
+                               [--workers N] [--address ADDR] [--only TASK ...]
+
+It runs the experiment's grid through the runner (finished runs are loaded from their records,
+missing ones run; an interrupted grid resumes on the next call), scores the output sets and
+writes under ``results/<budget>/``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import shlex
+import sys
+from collections.abc import Callable, Sequence
+
+import pandas as pd
+
+from pbmorl.interface import RunResult
+from reproduce import paper as paper_mod
+from reproduce.budgets import BUDGETS, BudgetLevel, get_budget
+from reproduce.experiments import Experiment
+from reproduce.runner import RECORD_ROOT, RunSpec, run_grid
+from reproduce.tables import score, sign_checks, summarise, to_latex, to_markdown
+
+__all__ = ["parse", "run_experiment", "table_main", "Context"]
+
+
+class Context:
+    """What a table or figure module gets after its grid has run."""
+
+    def __init__(self, exp: Experiment, budget: BudgetLevel, seeds: list[int],
+                 results: dict[RunSpec, RunResult], out: str, command: str,
+                 only: list[str] | None) -> None:
+        self.exp, self.budget, self.seeds, self.results = exp, budget, seeds, results
+        self.out, self.command, self.only = out, command, only
+
+    def header(self) -> list[str]:
+        return [f"Command: `{self.command}`", "", f"Budget: {self.budget.summary()}. "
+                f"{self.budget.description}.", "", f"Seeds: {self.seeds}. Runs: "
+                f"{len(self.results)} records under `{RECORD_ROOT}/{self.budget.name}/`."]
+
+
+def parse(exp: Experiment, argv: Sequence[str] | None, what: str) -> argparse.Namespace:
+    parser = argparse.ArgumentParser(
+        prog=f"python -m reproduce.{exp.name}",
+        description=f"Regenerates {what}: {exp.title}. Runs missing records of the grid "
+                    f"(tasks: {', '.join(exp.tasks)}; columns: "
+                    f"{', '.join(c.label for c in exp.columns)}), then writes "
+                    f"results/<budget>/{exp.name}.* with the paper's values beside ours.")
+    parser.add_argument("--budget", default="small", choices=list(BUDGETS),
+                        help="smoke (CI, minutes), small (one machine, hours; default) or "
+                             "paper (Table 4, a cluster)")
+    parser.add_argument("--seeds", type=int, default=None,
+                        help="number of seeds 0..K-1 (default: the budget's)")
+    parser.add_argument("--executor", default="local", choices=["local", "ray"])
+    parser.add_argument("--workers", type=int, default=None,
+                        help="parallel runs (default: the usable CPUs, or the Ray cluster's)")
+    parser.add_argument("--address", default=None, help="Ray cluster address (--executor ray)")
+    parser.add_argument("--only", nargs="+", default=None, metavar="TASK",
+                        help=f"restrict to these tasks ({', '.join(exp.tasks)})")
+    parser.add_argument("--runs", default=RECORD_ROOT, help="record folder (results/runs)")
+    parser.add_argument("--out", default=None, help="output folder (results/<budget>)")
+    parser.add_argument("--no-progress", action="store_true")
+    args = parser.parse_args(argv)
+    if args.seeds is not None and args.seeds < 1:
+        parser.error("--seeds must be >= 1")
+    if args.workers is not None and args.workers < 1:
+        parser.error("--workers must be >= 1")
+    if args.only:
+        unknown = sorted(set(args.only) - set(exp.tasks))
+        if unknown:
+            parser.error(f"unknown task(s) for {exp.name}: {', '.join(unknown)}; choose from "
+                         f"{', '.join(exp.tasks)}")
+    return args
+
+
+def run_experiment(exp: Experiment, argv: Sequence[str] | None, what: str) -> Context:
+    """Parse the command line and run (or load) the experiment's grid."""
+    args = parse(exp, argv, what)
+    budget = get_budget(args.budget)
+    seeds = list(range(args.seeds if args.seeds is not None else budget.seeds))
+    specs = exp.specs(budget, seeds, args.only)
+    words = list(sys.argv[1:] if argv is None else argv)
+    command = " ".join(["python", "-m", f"reproduce.{exp.name}", *map(shlex.quote, words)])
+    print(f"{exp.name}: {len(specs)} runs; {budget.summary()}", flush=True)
+    results = run_grid(specs, args.runs, executor=args.executor, workers=args.workers,
+                       address=args.address, progress=not args.no_progress)
+    done = {s: r for s, r in zip(specs, results, strict=True) if r is not None}
+    out = args.out or os.path.join("results", budget.name)
+    os.makedirs(out, exist_ok=True)
+    return Context(exp, budget, seeds, done, out, command, args.only)
+
+
+def write_table(ctx: Context) -> pd.DataFrame:
+    """Score, compare with the paper and write ``<name>.csv``, ``_signs.csv``, ``.md``, ``.tex``."""
+    exp = ctx.exp
+    per_seed = score(exp, ctx.budget, ctx.seeds, ctx.results, ctx.only)
+    paper = paper_mod.paper_values(exp.paper_table) if exp.paper_table else None
+    table = summarise(exp, per_seed, paper)
+    signs = sign_checks(exp, per_seed, table)
+    base = os.path.join(ctx.out, exp.name)
+    table.to_csv(f"{base}.csv", index=False)
+    per_seed.to_csv(f"{base}_seeds.csv", index=False)
+    signs.to_csv(f"{base}_signs.csv", index=False)
+    md = to_markdown(exp, table, signs, ctx.header())
+    with open(f"{base}.md", "w") as fh:
+        fh.write(md)
+    with open(f"{base}.tex", "w") as fh:
+        fh.write(to_latex(exp, table, ctx.header()))
+    print(md)
+    return table
+
+
+def table_main(exp: Experiment, argv: Sequence[str] | None = None,
+               extra: Callable[[Context], None] | None = None) -> int:
+    """The ``main`` of a table module."""
+    ctx = run_experiment(exp, argv, f"Table {exp.paper_table}" if exp.paper_table else exp.name)
+    write_table(ctx)
+    if extra is not None:
+        extra(ctx)
+    return 0

@@ -1,0 +1,167 @@
+"""What each paper table and figure runs: its tasks, preferences and columns (algorithm + config).
+
+A column is what the paper prints as a column head: an algorithm of the registry with config
+overrides (a PBMORL variant is PBMORL with another preference model, scalarisation, query count or
+κ₁). :meth:`Experiment.specs` turns an experiment, a budget and seeds into the runner's grid; the
+budget's MOPPO settings and query count are merged under the column's own overrides. Runs with the
+same spec are shared between tables (Table 9's "PBMORL (40 queries)" is Table 6's PBMORL).
+A-posteriori methods (RA, PGMORL, MOIA, PD-MORL) run once per task and seed
+(preference ``"none"``); their output set is scored for every preference.
+"""
+
+from __future__ import annotations
+
+import copy
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import envs
+from reproduce import registry
+from reproduce.budgets import BudgetLevel
+from reproduce.runner import RunSpec
+
+__all__ = ["Column", "Experiment", "EXPERIMENTS", "get_experiment", "PAPER_TASKS"]
+
+# the paper's task names → the suite's ids (MMSD is the spec's MMSD-v1; mmsd-ref is an extra)
+PAPER_TASKS = {"Ant-v2": "MO-Ant-v2", "HalfCheetah-v2": "MO-HalfCheetah-v2",
+               "Hopper-v2": "MO-Hopper-v2", "Hopper-v3": "MO-Hopper-v3",
+               "Humanoid-v2": "MO-Humanoid-v2", "Swimmer-v2": "MO-Swimmer-v2",
+               "Walker2d-v2": "MO-Walker2d-v2", "MMSD": "MMSD-v1"}
+ALL_TASKS = tuple(PAPER_TASKS.values())
+MUJOCO = tuple(t for t in ALL_TASKS if t != "MMSD-v1")
+_NO_MOPPO = frozenset({"MOIA", "PD-MORL"})  # algorithms without a MOPPO learner
+_QUERYING = frozenset({"PBMORL", "MORAL"})  # algorithms with a query budget
+
+
+@dataclass(frozen=True)
+class Column:
+    """A column of a table.
+
+    Attributes:
+        label: our name for it (as the paper prints it where the paper has it).
+        algorithm: the registry name.
+        config: overrides of the algorithm's defaults (plain JSON data).
+        paper_label: the paper CSV's name of the column, if it differs from ``label``.
+    """
+
+    label: str
+    algorithm: str
+    config: dict[str, Any] = field(default_factory=dict)
+    paper_label: str | None = None
+
+
+@dataclass(frozen=True)
+class Experiment:
+    """A table or figure: a grid of runs and how to lay its results out.
+
+    Attributes:
+        name: the module name (``table6``). title: what it shows. paper_table: the paper's
+        table the numbers are compared with (None: none). tasks: task ids. columns: the columns,
+        the first is the reference (PBMORL) whose advantage the sign checks test.
+        metrics: ``eps_star`` and/or ``eps_bar``.
+        preference_kinds: ``"f"`` (the DM prefers f_i: f1, f2, …) and/or ``"fz"`` (fuzzy: 0.7 on
+        f_i, 0.3 shared by the others; App. D.5): fz1, fz2, …. ε is taken on objective i.
+    """
+
+    name: str
+    title: str
+    paper_table: int | None
+    tasks: tuple[str, ...]
+    columns: tuple[Column, ...]
+    metrics: tuple[str, ...] = ("eps_star", "eps_bar")
+    preference_kinds: tuple[str, ...] = ("f",)
+
+    def preferences(self, task_id: str) -> list[str]:
+        m = envs.task_spec(task_id).n_obj
+        return [f"{kind}{i + 1}" for kind in self.preference_kinds for i in range(m)]
+
+    def cells(self, only: Sequence[str] | None = None) -> list[tuple[str, Column]]:
+        """The (task, column) pairs this experiment runs, restricted to ``only`` tasks."""
+        tasks = self.tasks
+        if only:
+            unknown = sorted(set(only) - set(tasks))
+            if unknown:
+                raise ValueError(f"{self.name} has no task(s) {', '.join(unknown)}; its tasks: "
+                                 f"{', '.join(tasks)}")
+            tasks = tuple(t for t in tasks if t in only)
+        return [(t, c) for t in tasks for c in self.columns if registry.applies(c.algorithm, t)]
+
+    def spec(self, task_id: str, column: Column, preference: str, seed: int,
+             budget: BudgetLevel) -> RunSpec:
+        """The run of one cell, preference and seed at ``budget``."""
+        config: dict[str, Any] = copy.deepcopy(budget.overrides.get(column.algorithm, {}))
+        if column.algorithm not in _NO_MOPPO:
+            config["moppo"] = {**budget.moppo_for(task_id), **config.get("moppo", {})}
+        if column.algorithm in _QUERYING:
+            config["n_queries"] = budget.n_queries
+        for key, value in column.config.items():
+            if isinstance(value, dict) and isinstance(config.get(key), dict):
+                config[key] = {**config[key], **value}
+            else:
+                config[key] = value
+        if column.algorithm in registry.A_POSTERIORI:
+            preference = registry.NO_PREFERENCE
+        return RunSpec(column.algorithm, task_id, preference, seed, budget.name,
+                       budget.steps(task_id), config)
+
+    def specs(self, budget: BudgetLevel, seeds: Sequence[int],
+              only: Sequence[str] | None = None) -> list[RunSpec]:
+        """The grid, deduplicated, in a stable order."""
+        out: dict[RunSpec, None] = {}
+        for task, column in self.cells(only):
+            for pref in self.preferences(task):
+                for seed in seeds:
+                    out[self.spec(task, column, pref, seed, budget)] = None
+        return list(out)
+
+
+def _pbmorl(label: str = "PBMORL", paper_label: str | None = None, **config: Any) -> Column:
+    return Column(label, "PBMORL", dict(config), paper_label)
+
+
+_A_PRIORI_PEERS = (Column("MORL-Adaptation", "MORL-Adaptation"), Column("META-MORL", "META-MORL"),
+                   Column("MOMPO", "MOMPO"), Column("MORAL", "MORAL"))
+_FRONT_PEERS = (Column("PGMORL", "PGMORL"), Column("RA", "RA"), Column("MOIA", "MOIA"))
+_KAPPA = tuple(_pbmorl(f"kappa1={k}%", f"kappa1={k}%,kappa2={100 - k}%", kappa1=k / 100)
+               for k in (100, 80, 50, 20))
+
+EXPERIMENTS: dict[str, Experiment] = {e.name: e for e in (
+    Experiment("table2", "PBMORL vs the a-priori and interactive peers on Humanoid and MMSD", 2,
+               ("MO-Humanoid-v2", "MMSD-v1"), (_pbmorl(), *_A_PRIORI_PEERS), ("eps_star",)),
+    Experiment("table6", "PBMORL vs MORL-Adaptation, META-MORL, MOMPO and MORAL", 6, ALL_TASKS,
+               (_pbmorl(), *_A_PRIORI_PEERS), ("eps_star",)),
+    Experiment("table7", "PBMORL vs PGMORL, RA (MuJoCo) and MOIA (MMSD)", 7, ALL_TASKS,
+               (_pbmorl(), *_FRONT_PEERS)),
+    Experiment("table8", "PBMORL vs PD-MORL", 8,
+               tuple(t for t in MUJOCO if t != "MO-Hopper-v3"),
+               (_pbmorl(), Column("PD-MORL", "PD-MORL", paper_label="PDMORL"))),
+    Experiment("table9", "PBMORL with 10, 20 and 40 queries vs the peers", 9, ALL_TASKS,
+               (_pbmorl("PBMORL(40 queries)"), _pbmorl("PBMORL(20 queries)", n_queries=20),
+                _pbmorl("PBMORL(10 queries)", n_queries=10), *_A_PRIORI_PEERS), ("eps_star",)),
+    Experiment("table10", "PBMORL vs its preference-model variants RSMORL and WLMORL", 10,
+               ALL_TASKS, (_pbmorl(), _pbmorl("RSMORL", preference_model="ranksvm"),
+                           _pbmorl("WLMORL", preference_model="linear"))),
+    Experiment("table11", "Translation's κ₁/κ₂ split", 11,
+               ("MO-HalfCheetah-v2", "MO-Swimmer-v2", "MO-Walker2d-v2"),
+               (_KAPPA[1], _KAPPA[0], *_KAPPA[2:])),
+    Experiment("table12", "PBMORL vs PBMORL-TCH (Tchebycheff seeding)", 12, ALL_TASKS,
+               (_pbmorl(), _pbmorl("PBMORL-TCH", seeding_scalarization="tch"))),
+    Experiment("fig12", "PBMORL with deterministic and fuzzy (0.7/0.3) preferences", None,
+               ("MO-Ant-v2", "MO-HalfCheetah-v2", "MO-Walker2d-v2"), (_pbmorl(),),
+               preference_kinds=("f", "fz")),
+    # the paper does not print the seeding durations it tried (App. D.7): ours, 1% to 40%
+    Experiment("fig14", "PBMORL's seeding duration (share of the budget)", None,
+               ("MO-Humanoid-v2", "MO-Ant-v2", "MO-Swimmer-v2"),
+               (_pbmorl("seeding 1%", seeding_share=0.01), _pbmorl("seeding 5%"),
+                _pbmorl("seeding 10%", seeding_share=0.10),
+                _pbmorl("seeding 20%", seeding_share=0.20),
+                _pbmorl("seeding 40%", seeding_share=0.40))),
+)}
+
+
+def get_experiment(name: str) -> Experiment:
+    try:
+        return EXPERIMENTS[name]
+    except KeyError:
+        raise ValueError(f"unknown experiment {name!r}; known: {', '.join(EXPERIMENTS)}") from None

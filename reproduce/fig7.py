@@ -1,0 +1,27 @@
+"""Figure 7 (fronts of PBMORL vs PGMORL, RA and MOIA).
+
+`python -m reproduce.fig7 [--budget smoke|small|paper] [--seeds K] [--executor local|ray]
+[--workers N] [--only TASK ...]`; the runs are those of `reproduce.table7`.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import matplotlib.pyplot as plt
+
+from reproduce.cli import Context
+from reproduce.fig_common import fig_main
+from reproduce.figures import front_panels
+
+
+def draw(ctx: Context) -> plt.Figure:
+    return front_panels(ctx)
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    return fig_main("fig7", "table7", "Figure 7", draw, argv)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

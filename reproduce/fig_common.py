@@ -1,0 +1,25 @@
+"""The ``main`` of a figure module: run (or load) an experiment's grid, then draw."""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+
+import matplotlib.pyplot as plt
+
+from reproduce.cli import Context, run_experiment
+from reproduce.experiments import get_experiment
+from reproduce.figures import save
+
+__all__ = ["fig_main"]
+
+
+def fig_main(name: str, grid: str, what: str, draw: Callable[[Context], plt.Figure],
+             argv: Sequence[str] | None = None) -> int:
+    """Run ``grid``'s experiment (shared with its table) and save ``draw(ctx)`` as ``name``."""
+    exp = get_experiment(grid)
+    ctx = run_experiment(exp, argv, f"{what} (prog: reproduce.{name})")
+    fig = draw(ctx)
+    fig.text(0.01, 0.005, ctx.command.replace(f"reproduce.{grid}", f"reproduce.{name}"),
+             fontsize=5, color="gray")
+    save(fig, ctx.out, name)
+    return 0

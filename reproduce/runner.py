@@ -1,0 +1,354 @@
+"""The runner: a grid of runs, each stored once as a validated record, on a local pool or Ray.
+
+A run is a :class:`~reproduce.store.RunSpec`; its record (path, validation, atomic writes, locks)
+is :class:`~reproduce.store.RecordStore`'s, see :mod:`reproduce.store`. Both, and
+:data:`~reproduce.store.RECORD_ROOT`, are re-exported here.
+
+- **Cache.** A spec with a valid record is loaded, not rerun; one with an invalid record is rerun.
+- **Locks.** A spec whose lock a live process (or another host) holds is respected: with
+  ``locked="wait"`` (default) the grid runs everything else, then waits until that record
+  appears (loaded) or the lock goes away (run here); with ``locked="skip"`` the spec is skipped
+  and its result is None.
+- **Stops.** ``"ok"`` and ``"diverged"`` (a non-finite loss: a final result) are stored. An
+  interrupted run (Ctrl-C) is not: the grid stops, locks are released, workers are ended, and
+  :class:`KeyboardInterrupt` is raised; a rerun resumes with the runs still missing.
+- **Executors.** ``"local"``: a process pool (forkserver, else spawn) of ``workers`` processes;
+  ``workers=1`` runs in this process. ``"ray"``: the same :func:`execute` as Ray tasks (one CPU
+  each) on ``address`` (None: a local cluster, or the one ``ray.init`` already joined); needs the
+  ``distributed`` extra, and the suite installed on every node. Only the driver writes records.
+  Every run uses ``threads`` (1) torch and BLAS threads, and a config with a ``moppo`` part gets
+  ``torch_threads`` = ``threads`` unless set, so records do not depend on the executor.
+- **Progress.** A bar over the grid: runs done/total, training env steps done/total (the specs'
+  budgets) and the time left, estimated from the env steps run so far.
+"""
+
+from __future__ import annotations
+
+import copy
+import multiprocessing as mp
+import os
+import time
+from collections import deque
+from collections.abc import Iterable, Sequence
+from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor
+from concurrent.futures import wait as wait_futures
+from dataclasses import fields, is_dataclass
+from typing import Any
+
+from tqdm import tqdm
+
+import envs
+from envs.batched import default_threads
+from pbmorl.interface import Budget, RunResult, RunStoppedError
+from reproduce import registry
+from reproduce.store import RECORD_ROOT, RecordStore, RunSpec
+
+__all__ = ["RECORD_ROOT", "RunSpec", "RunInterrupted", "GridError", "RecordStore", "execute",
+           "run_grid"]
+
+
+class RunInterrupted(RuntimeError):
+    """A run was interrupted (its partial result is not stored); picklable, unlike
+    :class:`~pbmorl.interface.RunStoppedError`."""
+
+
+class GridError(RuntimeError):
+    """Some runs of a grid failed; the others were stored. ``failures`` lists (spec, error)."""
+
+    def __init__(self, failures: list[tuple[RunSpec, BaseException]]) -> None:
+        first_spec, first = failures[0]
+        super().__init__(f"{len(failures)} run(s) failed; first: {first_spec.label()}: "
+                         f"{type(first).__name__}: {first}")
+        self.failures = failures
+
+
+# ---------------------------------------------------------------------------- one run
+def effective_config(spec: RunSpec, threads: int = 1) -> dict[str, Any]:
+    """The config a run gets: ``spec.config`` with ``moppo.torch_threads`` = ``threads`` where the
+    algorithm's config has a ``moppo`` part and the spec does not set it."""
+    config = copy.deepcopy(spec.config)
+    cls = registry.algorithm_class(spec.algorithm).config_class
+    if is_dataclass(cls) and "moppo" in {f.name for f in fields(cls)}:
+        moppo = config.setdefault("moppo", {})
+        if isinstance(moppo, dict):
+            moppo.setdefault("torch_threads", threads)
+    return config
+
+
+def execute(spec: RunSpec, threads: int = 1) -> RunResult:
+    """Run ``spec`` here with ``threads`` torch/BLAS threads (restored afterwards), no progress.
+
+    Returns the result (status ``"ok"`` or ``"diverged"``) with the spec in ``extra``.
+
+    Raises:
+        RunInterrupted: the run was interrupted (Ctrl-C, the DM stopped).
+    """
+    import torch
+    from threadpoolctl import threadpool_limits
+
+    registry.check_run(spec.algorithm, spec.task_id, spec.preference)
+    cls = registry.algorithm_class(spec.algorithm)
+    dm = registry.decision_maker(spec.preference, envs.task_spec(spec.task_id).n_obj)
+    config = effective_config(spec, threads)
+    before = torch.get_num_threads()
+    try:
+        torch.set_num_threads(threads)
+        with threadpool_limits(limits=threads):
+            result = cls().run(spec.task_id, Budget(spec.env_steps), spec.seed,
+                               decision_maker=dm, config=config, progress=False)
+    except RunStoppedError as err:
+        if err.result.status != "diverged":
+            raise RunInterrupted(f"{spec.label()}: {err}") from None
+        result = err.result
+    finally:
+        torch.set_num_threads(before)
+    result.extra["run_spec"] = spec.to_dict()
+    result.extra["run_spec_hash"] = spec.spec_hash
+    return result
+
+
+# ---------------------------------------------------------------------------- executors
+_THREAD_ENV = {"OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1"}
+
+
+def _init_worker() -> None:
+    """Pool worker setup: Ctrl-C is the driver's to handle (it ends the workers)."""
+    import signal
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    os.environ.update(_THREAD_ENV)
+
+
+class _InProcess:
+    slots = 1
+
+    def submit(self, spec: RunSpec) -> Future:
+        future: Future = Future()
+        try:
+            future.set_result(execute(spec))
+        except Exception as err:  # RunInterrupted and KeyboardInterrupt propagate
+            if isinstance(err, RunInterrupted):
+                raise
+            future.set_exception(err)
+        return future
+
+    def wait(self, handles: list, timeout: float | None) -> list:
+        return list(wait_futures(handles, timeout=timeout, return_when=FIRST_COMPLETED).done)
+
+    def result(self, handle: Future) -> RunResult:
+        return handle.result()
+
+    def close(self, interrupted: bool) -> None:
+        return None
+
+
+class _LocalPool(_InProcess):
+    def __init__(self, workers: int) -> None:
+        methods = mp.get_all_start_methods()
+        ctx = mp.get_context("forkserver" if "forkserver" in methods else "spawn")
+        if "forkserver" in methods:
+            ctx.set_forkserver_preload(["reproduce.runner"])
+        self.slots = workers
+        self.pool = ProcessPoolExecutor(workers, mp_context=ctx, initializer=_init_worker)
+
+    def submit(self, spec: RunSpec) -> Future:
+        return self.pool.submit(execute, spec)
+
+    def close(self, interrupted: bool) -> None:
+        if interrupted:
+            for proc in list(getattr(self.pool, "_processes", {}).values()):
+                proc.terminate()
+        self.pool.shutdown(wait=True, cancel_futures=True)
+
+
+def _ray_execute(spec: RunSpec) -> RunResult:
+    os.environ.update(_THREAD_ENV)
+    return execute(spec)
+
+
+class _Ray:
+    def __init__(self, workers: int | None, address: str | None) -> None:
+        try:
+            import ray
+        except ImportError as err:
+            raise ImportError("executor 'ray' needs Ray: pip install 'pbmorl-suite[distributed]' "
+                              "(the distributed extra)") from err
+        self.ray, self.owned = ray, not ray.is_initialized()
+        if self.owned:
+            ray.init(address=address, include_dashboard=False, log_to_driver=False,
+                     num_cpus=workers if address is None else None,
+                     runtime_env={"env_vars": dict(_THREAD_ENV)})
+        self.task = ray.remote(num_cpus=1, max_retries=0)(_ray_execute)
+        self.slots = workers or max(1, int(ray.cluster_resources().get("CPU", 1)))
+        self.refs: set = set()
+
+    def submit(self, spec: RunSpec) -> Any:
+        ref = self.task.remote(spec)
+        self.refs.add(ref)
+        return ref
+
+    def wait(self, handles: list, timeout: float | None) -> list:
+        return self.ray.wait(handles, num_returns=1, timeout=timeout)[0]
+
+    def result(self, handle: Any) -> RunResult:
+        self.refs.discard(handle)
+        return self.ray.get(handle)
+
+    def close(self, interrupted: bool) -> None:
+        for ref in self.refs if interrupted else ():
+            self.ray.cancel(ref, force=True)
+        if self.owned:
+            self.ray.shutdown()
+
+
+# ---------------------------------------------------------------------------- the grid
+def _fmt_steps(n: float) -> str:
+    return f"{n / 1e6:.2f}M" if n >= 1e6 else f"{n / 1e3:.1f}k" if n >= 1e3 else f"{n:.0f}"
+
+
+class _Progress:
+    """Runs done/total, env steps done/total, time left (from the env steps run so far)."""
+
+    def __init__(self, specs: Sequence[RunSpec], finished: Iterable[RunSpec], on: bool) -> None:
+        finished = list(finished)
+        self.total = sum(s.env_steps for s in specs)
+        self.steps = sum(s.env_steps for s in finished)
+        self.ran, self.t0 = 0, time.perf_counter()
+        self.bar = tqdm(total=len(specs), initial=len(finished), unit="run", desc="grid",
+                        disable=not on, dynamic_ncols=True)
+        self._post()
+
+    def done(self, spec: RunSpec, ran: bool = True) -> None:
+        self.steps += spec.env_steps
+        self.ran += spec.env_steps if ran else 0
+        self._post(refresh=False)
+        self.bar.update(1)
+
+    def _post(self, refresh: bool = True) -> None:
+        left = "?"
+        if self.ran:
+            s = (time.perf_counter() - self.t0) / self.ran * (self.total - self.steps)
+            left = f"{int(s // 3600)}:{int(s % 3600 // 60):02d}:{int(s % 60):02d}"
+        self.bar.set_postfix_str(f"env steps {_fmt_steps(self.steps)}/{_fmt_steps(self.total)}, "
+                                 f"left ~{left}", refresh=refresh)
+
+
+def _executor(kind: str, workers: int | None, address: str | None) -> Any:
+    if kind == "ray":
+        return _Ray(workers, address)
+    if kind != "local":
+        raise ValueError(f"executor must be 'local' or 'ray', got {kind!r}")
+    n = workers or default_threads()
+    return _InProcess() if n == 1 else _LocalPool(n)
+
+
+def run_grid(specs: Sequence[RunSpec], root: str | os.PathLike = RECORD_ROOT,
+             executor: str = "local", workers: int | None = None, address: str | None = None,
+             progress: bool = True, locked: str = "wait",
+             poll_s: float = 2.0) -> list[RunResult | None]:
+    """Run every spec not yet stored under ``root``; return the results in spec order.
+
+    Args:
+        specs: the grid (duplicates run once).
+        root: the record folder.
+        executor: ``"local"`` or ``"ray"`` (see the module docstring); a script using the pool
+            needs the ``if __name__ == "__main__":`` guard (spawn/forkserver).
+        workers: processes / concurrent Ray tasks (None: the usable CPUs / the cluster's CPUs).
+        address: the Ray cluster (``ray.init(address=...)``); None starts a local one.
+        progress: show the grid's progress bar.
+        locked: ``"wait"`` or ``"skip"`` for specs a live process holds the lock of.
+        poll_s: seconds between checks on such specs.
+
+    Returns:
+        One result per spec (None for a spec skipped under ``locked="skip"``).
+
+    Raises:
+        KeyboardInterrupt: the grid was interrupted (finished runs are stored; resume by rerun).
+        GridError: some runs raised (the others are stored).
+    """
+    if locked not in ("wait", "skip"):
+        raise ValueError(f"locked must be 'wait' or 'skip', got {locked!r}")
+    unique = list(dict.fromkeys(specs))
+    for s in unique:
+        registry.check_run(s.algorithm, s.task_id, s.preference)
+    store = RecordStore(root)
+    results: dict[RunSpec, RunResult] = {}
+    for s in unique:
+        r = store.load(s)
+        if r is not None:
+            results[s] = r
+            store.tidy(s)
+    bar = _Progress(unique, results, progress)
+    todo = [s for s in unique if s not in results]
+    failures: list[tuple[RunSpec, BaseException]] = []
+    try:
+        if todo:
+            ex = _executor(executor, workers, address)
+            interrupted = True
+            try:
+                _schedule(todo, store, ex, results, failures, bar, locked, poll_s)
+                interrupted = False
+            except RunInterrupted as err:
+                raise KeyboardInterrupt(str(err)) from None
+            finally:
+                ex.close(interrupted)
+    finally:
+        bar.bar.close()
+    if failures:
+        raise GridError(failures)
+    return [results.get(s) for s in specs]
+
+
+def _schedule(todo: list[RunSpec], store: RecordStore, ex: Any, results: dict, failures: list,
+              bar: _Progress, locked: str, poll_s: float) -> None:
+    pending, waiting = deque(todo), []
+    inflight: dict[Any, RunSpec] = {}
+    try:
+        while pending or inflight or waiting:
+            while pending and len(inflight) < ex.slots:
+                s = pending.popleft()
+                if (r := store.load(s, warn=False)) is not None:  # finished meanwhile elsewhere
+                    results[s] = r
+                    bar.done(s, ran=False)
+                elif not store.lock(s):
+                    if locked == "wait":
+                        waiting.append(s)
+                elif (r := store.load(s, warn=False)) is not None:  # finished just before
+                    store.unlock(s)
+                    results[s] = r
+                    bar.done(s, ran=False)
+                else:
+                    try:
+                        inflight[ex.submit(s)] = s
+                    except BaseException:
+                        store.unlock(s)
+                        raise
+            if inflight:
+                for h in ex.wait(list(inflight), poll_s if waiting else None):
+                    s = inflight[h]  # still in flight (its lock released on a stop) until saved
+                    try:
+                        r = ex.result(h)
+                    except RunInterrupted:
+                        raise
+                    except Exception as err:
+                        failures.append((s, err))
+                    else:
+                        store.save(s, r)
+                        results[s] = r
+                        bar.done(s)
+                    store.unlock(s)
+                    del inflight[h]
+            still = []
+            for s in waiting:
+                if (r := store.load(s, warn=False)) is not None:
+                    results[s] = r
+                    bar.done(s, ran=False)
+                elif not store.held(s):
+                    pending.append(s)
+                else:
+                    still.append(s)
+            waiting = still
+            if waiting and not pending and not inflight:
+                time.sleep(poll_s)
+    finally:
+        for s in inflight.values():
+            store.unlock(s)

@@ -1,0 +1,285 @@
+"""Run records: a run's identity (:class:`RunSpec`) and its stored record (:class:`RecordStore`).
+
+A run is identified by a :class:`RunSpec` (algorithm, task, preference, seed, budget name and its
+env steps, config) and stored at :meth:`RunSpec.record_path`,
+``results/runs/<budget>/<algorithm>/<task>/<preference>_s<seed>_<config hash>.json``: the
+:class:`~pbmorl.interface.RunResult` JSON with the spec itself in ``extra["run_spec"]`` and its
+hash in ``extra["run_spec_hash"]``.
+
+- **Cache.** A valid record is a finished run and is not rerun. A record that does not parse, has
+  another format, or whose identity or stored spec differs from the spec (e.g. the budget's env
+  steps changed) counts as missing: it is rerun, with a warning naming the file.
+- **Atomic writes.** A record is written to ``.<name>.tmp-<host>-<pid>`` beside it, then renamed.
+- **Locks.** Before a run starts, its driver creates ``<record>.lock`` with ``O_CREAT | O_EXCL``
+  (host and pid inside) and removes it after the record is written, so two processes never write
+  the same record. A lock of a dead process on this host is stale and is broken. A lock of a live
+  process (or of another host: never broken, remove it by hand) is respected (what the grid then
+  does: :func:`reproduce.runner.run_grid`'s ``locked``).
+"""
+
+from __future__ import annotations
+
+import glob
+import hashlib
+import json
+import os
+import re
+import socket
+import time
+import warnings
+from dataclasses import asdict, dataclass, field, fields
+from typing import Any
+
+from pbmorl.interface import RESULT_FORMAT, Budget, RunResult
+
+__all__ = ["RECORD_ROOT", "RunSpec", "RecordStore"]
+
+RECORD_ROOT = os.path.join("results", "runs")
+_NAME = re.compile(r"^[A-Za-z0-9][A-Za-z0-9._+()-]*$")  # safe as one path component
+_STALE_UNREADABLE_S = 60.0  # an unreadable lock file older than this is stale
+
+
+def _canonical(obj: Any) -> str:
+    return json.dumps(obj, sort_keys=True, separators=(",", ":"), allow_nan=False)
+
+
+def _sha(obj: Any) -> str:
+    return hashlib.sha256(_canonical(obj).encode()).hexdigest()
+
+
+@dataclass(frozen=True)
+class RunSpec:
+    """One run of the grid.
+
+    Attributes:
+        algorithm: a :data:`reproduce.registry.ALGORITHMS` name, e.g. ``"PBMORL"``.
+        task_id: an ``envs.TASKS`` id, e.g. ``"MO-Swimmer-v2"``.
+        preference: ``"f1"``..``"f3"`` (the simulated DM) or ``"none"`` (a-posteriori methods).
+        seed: the run's seed.
+        budget: the budget's name (e.g. ``"smoke"``), a folder of ``results/runs``.
+        env_steps: the training budget, env steps of all policies together.
+        config: the algorithm's config as plain JSON data (stored canonicalised).
+    """
+
+    algorithm: str
+    task_id: str
+    preference: str
+    seed: int
+    budget: str
+    env_steps: int
+    config: dict[str, Any] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        for name in ("algorithm", "task_id", "preference", "budget"):
+            value = getattr(self, name)
+            if not isinstance(value, str) or not _NAME.match(value):
+                raise ValueError(f"RunSpec.{name} must be a plain name, got {value!r}")
+        for name, low in (("seed", 0), ("env_steps", 1)):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, int) or value < low:
+                raise ValueError(f"RunSpec.{name} must be an int >= {low}, got {value!r}")
+        if not isinstance(self.config, dict):
+            raise TypeError(f"RunSpec.config must be a dict, got {type(self.config).__name__}")
+        try:
+            canonical = json.loads(_canonical(self.config))
+        except (TypeError, ValueError) as err:
+            raise TypeError(f"RunSpec.config must be plain JSON data: {err}") from None
+        object.__setattr__(self, "config", canonical)
+        object.__setattr__(self, "_sha", _sha(self.to_dict()))
+
+    def __hash__(self) -> int:
+        return hash(self._sha)
+
+    def to_dict(self) -> dict[str, Any]:
+        return asdict(self)
+
+    @classmethod
+    def from_dict(cls, d: dict[str, Any]) -> RunSpec:
+        return cls(**{f.name: d[f.name] for f in fields(cls)})
+
+    @property
+    def config_hash(self) -> str:
+        """12 hex digits of the sha256 of the canonical JSON of ``config``."""
+        return _sha(self.config)[:12]
+
+    @property
+    def spec_hash(self) -> str:
+        """The sha256 (hex) of the canonical JSON of the whole spec."""
+        return str(self._sha)  # type: ignore[attr-defined]
+
+    def record_path(self, root: str | os.PathLike = RECORD_ROOT) -> str:
+        return os.path.join(os.fspath(root), self.budget, self.algorithm, self.task_id,
+                            f"{self.preference}_s{self.seed}_{self.config_hash}.json")
+
+    def label(self) -> str:
+        return f"{self.algorithm} {self.task_id} {self.preference} seed {self.seed} ({self.budget})"
+
+
+# ---------------------------------------------------------------------------- records and locks
+def _pid_alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    try:  # a zombie (killed, not yet reaped) is dead too
+        with open(f"/proc/{pid}/stat") as fh:
+            return fh.read().rsplit(")", 1)[1].split()[0] != "Z"
+    except (OSError, IndexError):
+        return True
+
+
+class RecordStore:
+    """Records under ``root``: validated loads, atomic saves, exclusive per-record locks."""
+
+    def __init__(self, root: str | os.PathLike = RECORD_ROOT) -> None:
+        self.root = os.fspath(root)
+        self.host, self.pid = socket.gethostname(), os.getpid()
+
+    def path(self, spec: RunSpec) -> str:
+        return spec.record_path(self.root)
+
+    @staticmethod
+    def problem(spec: RunSpec, record: dict[str, Any]) -> str | None:
+        """Why ``record`` (parsed JSON) is not ``spec``'s finished run; None if it is."""
+        if not isinstance(record, dict) or record.get("format") != RESULT_FORMAT:
+            return f"not a {RESULT_FORMAT} record"
+        try:
+            result = RunResult.from_dict(record)
+        except (KeyError, TypeError, ValueError, IndexError) as err:
+            return f"malformed record ({type(err).__name__}: {err})"
+        if (result.algorithm, result.task_id, result.seed) != (spec.algorithm, spec.task_id,
+                                                                spec.seed):
+            return (f"record is {result.algorithm} {result.task_id} seed {result.seed}, the spec "
+                    f"{spec.algorithm} {spec.task_id} seed {spec.seed}")
+        if result.budget != Budget(spec.env_steps):
+            return f"record budget {result.budget}, the spec's {spec.env_steps} env steps"
+        if result.status not in ("ok", "diverged"):
+            return f"record status {result.status!r} is not final"
+        stored = result.extra.get("run_spec")
+        if stored != spec.to_dict() or result.extra.get("run_spec_hash") != spec.spec_hash:
+            return f"stored run spec {stored!r} differs from the spec"
+        return None
+
+    def load(self, spec: RunSpec, warn: bool = True) -> RunResult | None:
+        """``spec``'s finished run, or None if there is no valid record (warning if invalid)."""
+        path = self.path(spec)
+        try:
+            with open(path) as fh:
+                record = json.load(fh)
+        except FileNotFoundError:
+            return None
+        except (OSError, ValueError) as err:
+            reason = f"unreadable ({type(err).__name__}: {err})"
+        else:
+            reason = self.problem(spec, record)
+            if reason is None:
+                return RunResult.from_dict(record)
+        if warn:
+            warnings.warn(f"invalid run record {path}: {reason}; it will be rerun",
+                          RuntimeWarning, stacklevel=2)
+        return None
+
+    def _temps(self, spec: RunSpec) -> list[str]:
+        folder, name = os.path.split(self.path(spec))
+        return glob.glob(os.path.join(glob.escape(folder), f".{glob.escape(name)}.tmp-*"))
+
+    def save(self, spec: RunSpec, result: RunResult) -> None:
+        """Write ``result`` as ``spec``'s record atomically (the caller holds the lock)."""
+        path = self.path(spec)
+        folder, name = os.path.split(path)
+        os.makedirs(folder, exist_ok=True)
+        tmp = os.path.join(folder, f".{name}.tmp-{self.host}-{self.pid}")
+        try:
+            with open(tmp, "w") as fh:
+                fh.write(result.to_json())
+                fh.flush()
+                os.fsync(fh.fileno())
+            os.replace(tmp, path)
+        except BaseException:
+            if os.path.exists(tmp):
+                os.unlink(tmp)
+            raise
+
+    def _create(self, path: str) -> bool:
+        try:
+            fd = os.open(path, os.O_CREAT | os.O_EXCL | os.O_WRONLY, 0o644)
+        except FileExistsError:
+            return False
+        with os.fdopen(fd, "w") as fh:
+            json.dump({"host": self.host, "pid": self.pid, "time": time.time()}, fh)
+        return True
+
+    def holder(self, path: str) -> dict[str, Any] | None:
+        """The content of a lock file (host, pid, time); None if absent or unreadable."""
+        try:
+            with open(path) as fh:
+                d = json.load(fh)
+            return d if isinstance(d, dict) and {"host", "pid"} <= set(d) else None
+        except (OSError, ValueError):
+            return None
+
+    def _stale(self, path: str, holder: dict[str, Any] | None) -> bool:
+        if holder is None:
+            try:
+                return time.time() - os.path.getmtime(path) > _STALE_UNREADABLE_S
+            except FileNotFoundError:
+                return False
+        return holder["host"] == self.host and not _pid_alive(int(holder["pid"]))
+
+    def _break(self, path: str, holder: dict[str, Any] | None) -> None:
+        """Remove a stale lock; a guard file keeps two breakers from removing a fresh lock."""
+        guard = path + ".break"
+        if not self._create(guard):
+            if self._stale(guard, self.holder(guard)):
+                with _ignore_missing():
+                    os.unlink(guard)
+            return
+        try:
+            if self.holder(path) == holder:
+                warnings.warn(f"breaking stale lock {path} ({holder})", RuntimeWarning,
+                              stacklevel=3)
+                with _ignore_missing():
+                    os.unlink(path)
+        finally:
+            os.unlink(guard)
+
+    def lock(self, spec: RunSpec) -> bool:
+        """Take ``spec``'s lock (breaking a stale one); False if a live process holds it. The
+        holder clears leftover temporary files of the record."""
+        path = self.path(spec) + ".lock"
+        os.makedirs(os.path.dirname(path), exist_ok=True)
+        for _ in range(3):
+            if self._create(path):
+                for tmp in self._temps(spec):
+                    with _ignore_missing():
+                        os.unlink(tmp)
+                return True
+            holder = self.holder(path)
+            if not self._stale(path, holder):
+                return False
+            self._break(path, holder)
+        return False
+
+    def held(self, spec: RunSpec) -> bool:
+        """Whether a live process (or another host) holds ``spec``'s lock."""
+        path = self.path(spec) + ".lock"
+        return os.path.exists(path) and not self._stale(path, self.holder(path))
+
+    def unlock(self, spec: RunSpec) -> None:
+        with _ignore_missing():
+            os.unlink(self.path(spec) + ".lock")
+
+    def tidy(self, spec: RunSpec) -> None:
+        """Clear a stale lock or leftover temporary files beside a finished record."""
+        if (os.path.exists(self.path(spec) + ".lock") or self._temps(spec)) and self.lock(spec):
+            self.unlock(spec)
+
+
+class _ignore_missing:
+    def __enter__(self) -> None:
+        return None
+
+    def __exit__(self, kind: type | None, *_: Any) -> bool:
+        return kind is not None and issubclass(kind, FileNotFoundError)
