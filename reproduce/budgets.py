@@ -79,7 +79,9 @@ BUDGETS: dict[str, BudgetLevel] = {
         "smoke", {"mujoco2": 3_000, "mujoco3": 8_100, "mmsd": 8_100}, n_queries=2, seeds=1,
         moppo={"mujoco2": _SMOKE_MUJOCO, "mujoco3": _SMOKE_MUJOCO, "mmsd": _SMOKE_MMSD},
         overrides={"MORAL": {"n_samples": 200, "warmup": 50},
-                   "MOIA": {"n_archive": 20, "n_active": 4, "n_clones": 8}},
+                   "MOIA": {"n_archive": 20, "n_active": 4, "n_clones": 8},
+                   "PD-MORL": {"batch_size": 64, "hidden": 64, "learning_starts": 300,
+                               "prerun_share": 0.5, "eval_every": 10**9}},
         description="CI: checks the pipeline end to end, not the method"),
     "small": BudgetLevel(
         "small", {"mujoco2": 500_000, "mujoco3": 500_000, "mmsd": 200_000}, n_queries=40,

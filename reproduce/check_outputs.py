@@ -26,8 +26,9 @@ COLUMNS = ["task", "preferred_objective", "algorithm", "metric", "mean", "std", 
            "paper_mean", "paper_std"]
 
 
-def problems(name: str, out: str) -> list[str]:
-    """What is wrong with table ``name``'s outputs under ``out`` (empty: nothing)."""
+def problems(name: str, out: str, only: Sequence[str] | None = None) -> list[str]:
+    """What is wrong with table ``name``'s outputs under ``out`` (empty: nothing); ``only``: the
+    tasks the table was restricted to."""
     exp = get_experiment(name)
     base = os.path.join(out, name)
     found = []
@@ -39,7 +40,7 @@ def problems(name: str, out: str) -> list[str]:
     table = pd.read_csv(base + ".csv")
     if list(table.columns) != COLUMNS:
         return [f"{base}.csv: columns {list(table.columns)}, expected {COLUMNS}"]
-    expected = {(t, p, c.label, metric) for t, c in exp.cells() for p in exp.preferences(t)
+    expected = {(t, p, c.label, metric) for t, c in exp.cells(only) for p in exp.preferences(t)
                 for metric in exp.metrics if registry.applies(c.algorithm, t)}
     have = set(zip(table.task, table.preferred_objective, table.algorithm, table.metric,
                    strict=True))
@@ -66,11 +67,13 @@ def main(argv: Sequence[str] | None = None) -> int:
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("names", nargs="+", help="table modules, e.g. table6")
     parser.add_argument("--out", default=os.path.join("results", "smoke"))
+    parser.add_argument("--only", nargs="+", default=None, metavar="TASK",
+                        help="the tasks the tables were restricted to")
     parser.add_argument("--compare", default=None, metavar="DIR",
                         help="also report how far the means are from DIR's (e.g. the committed "
                              "results/smoke); informational, never a failure")
     args = parser.parse_args(argv)
-    found = [p for name in args.names for p in problems(name, args.out)]
+    found = [p for name in args.names for p in problems(name, args.out, args.only)]
     if args.compare and not found:
         for name in args.names:
             ref_path = os.path.join(args.compare, f"{name}.csv")

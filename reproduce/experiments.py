@@ -43,12 +43,15 @@ class Column:
         algorithm: the registry name.
         config: overrides of the algorithm's defaults (plain JSON data).
         paper_label: the paper CSV's name of the column, if it differs from ``label``.
+        query_share: this column's queries as a share of the budget's (Table 9's 20 and 10 of
+            40: 0.5 and 0.25); at the smoke budget's 2 queries that is 1 and 1 (at least one).
     """
 
     label: str
     algorithm: str
     config: dict[str, Any] = field(default_factory=dict)
     paper_label: str | None = None
+    query_share: float | None = None
 
 
 @dataclass(frozen=True)
@@ -94,7 +97,8 @@ class Experiment:
         if column.algorithm not in _NO_MOPPO:
             config["moppo"] = {**budget.moppo_for(task_id), **config.get("moppo", {})}
         if column.algorithm in _QUERYING:
-            config["n_queries"] = budget.n_queries
+            share = 1.0 if column.query_share is None else column.query_share
+            config["n_queries"] = max(1, round(share * budget.n_queries))
         for key, value in column.config.items():
             if isinstance(value, dict) and isinstance(config.get(key), dict):
                 config[key] = {**config[key], **value}
@@ -116,8 +120,9 @@ class Experiment:
         return list(out)
 
 
-def _pbmorl(label: str = "PBMORL", paper_label: str | None = None, **config: Any) -> Column:
-    return Column(label, "PBMORL", dict(config), paper_label)
+def _pbmorl(label: str = "PBMORL", paper_label: str | None = None,
+            query_share: float | None = None, **config: Any) -> Column:
+    return Column(label, "PBMORL", dict(config), paper_label, query_share)
 
 
 _A_PRIORI_PEERS = (Column("MORL-Adaptation", "MORL-Adaptation"), Column("META-MORL", "META-MORL"),
@@ -137,8 +142,8 @@ EXPERIMENTS: dict[str, Experiment] = {e.name: e for e in (
                tuple(t for t in MUJOCO if t != "MO-Hopper-v3"),
                (_pbmorl(), Column("PD-MORL", "PD-MORL", paper_label="PDMORL"))),
     Experiment("table9", "PBMORL with 10, 20 and 40 queries vs the peers", 9, ALL_TASKS,
-               (_pbmorl("PBMORL(40 queries)"), _pbmorl("PBMORL(20 queries)", n_queries=20),
-                _pbmorl("PBMORL(10 queries)", n_queries=10), *_A_PRIORI_PEERS), ("eps_star",)),
+               (_pbmorl("PBMORL(40 queries)"), _pbmorl("PBMORL(20 queries)", query_share=0.5),
+                _pbmorl("PBMORL(10 queries)", query_share=0.25), *_A_PRIORI_PEERS), ("eps_star",)),
     Experiment("table10", "PBMORL vs its preference-model variants RSMORL and WLMORL", 10,
                ALL_TASKS, (_pbmorl(), _pbmorl("RSMORL", preference_model="ranksvm"),
                            _pbmorl("WLMORL", preference_model="linear"))),

@@ -23,6 +23,7 @@ from baselines.meta_morl import METAMORL
 from baselines.mompo import MOMPO
 from baselines.moral import MORAL
 from baselines.morl_adaptation import MORLAdaptation
+from baselines.pdmorl import PDMORL
 from baselines.pgmorl import PGMORL
 from baselines.ra import RA
 from pbmorl.algorithm import PBMORL
@@ -33,7 +34,8 @@ from pbmorl.metrics import eps_bar, eps_star
 __all__ = ["main"]
 
 ALGORITHMS = {"PBMORL": PBMORL, "RA": RA, "PGMORL": PGMORL, "MORAL": MORAL, "MOMPO": MOMPO,
-              "META-MORL": METAMORL, "MORL-Adaptation": MORLAdaptation}
+              "META-MORL": METAMORL, "MORL-Adaptation": MORLAdaptation,
+              "PD-MORL": PDMORL}
 PAPER = os.path.join(os.path.dirname(__file__), "..", "..", "shared", "paper", "tables")
 
 
@@ -60,6 +62,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--seeds", nargs="+", type=int, default=[0, 1, 2])
     parser.add_argument("--queries", type=int, default=40)
     parser.add_argument("--out", default=os.path.join("results", "peers_check"))
+    parser.add_argument("--algorithms", nargs="+", default=list(ALGORITHMS),
+                        choices=list(ALGORITHMS), help="a subset to run (default: all)")
     args = parser.parse_args(argv)
     spec = envs.task_spec(args.task)
     pref = args.prefers - 1
@@ -68,7 +72,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     assert spec.golden is not None
     os.makedirs(os.path.join(args.out, "runs"), exist_ok=True)
     rows = []
-    for name, cls in ALGORITHMS.items():
+    for name in args.algorithms:
+        cls = ALGORITHMS[name]
         for seed in args.seeds:
             path = os.path.join(args.out, "runs", f"{name}_{args.task}_f{args.prefers}_seed{seed}"
                                 f"_{args.env_steps}.json")
@@ -94,7 +99,7 @@ def main(argv: Sequence[str] | None = None) -> int:
              f"seeds {args.seeds}", "", f"Command: `{command}`. ε in thousands; lower is better.",
              "", "| algorithm | ε* mean (std) | ε̄ mean (std) | EP size | s per run | "
              "paper ε* (8×10^6 steps) |", "|---|---|---|---|---|---|"]
-    for name in ALGORITHMS:
+    for name in args.algorithms:
         g = df[df.algorithm == name]
         ref = paper.get(name)
         lines.append(f"| {name} | {g.eps_star.mean():.3f} ({g.eps_star.std(ddof=1):.3f}) | "

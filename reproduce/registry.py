@@ -24,6 +24,7 @@ from baselines.moia import MOIA
 from baselines.mompo import MOMPO
 from baselines.moral import MORAL
 from baselines.morl_adaptation import MORLAdaptation
+from baselines.pdmorl import PDMORL
 from baselines.pgmorl import PGMORL
 from baselines.ra import RA
 from pbmorl.algorithm import PBMORL
@@ -42,8 +43,7 @@ ALGORITHMS: dict[str, type] = {
     "MOMPO": MOMPO,
     "META-MORL": METAMORL,
     "MORL-Adaptation": MORLAdaptation,
-    # later, from baselines/ (add the import above and a line here; TASK_KINDS already knows it):
-    # "PD-MORL": PDMORL,
+    "PD-MORL": PDMORL,
 }
 
 # name -> task kinds it applies to (None: every task); from the paper's tables, see the docstring

@@ -38,6 +38,11 @@ def test_grids_share_runs_and_run_a_posteriori_methods_once():
     assert len(t6) == 18 * 5 * 3
     t9 = set(EXPERIMENTS["table9"].specs(small, [0, 1, 2]))
     assert set(t6) <= t9  # Table 9's PBMORL (40 queries) and peers are Table 6's runs
+    queries = {s.config["n_queries"] for s in t9 if s.algorithm == "PBMORL"}
+    assert queries == {40, 20, 10}
+    smoke_q = {s.config["n_queries"] for s in EXPERIMENTS["table9"].specs(get_budget("smoke"), [0])
+               if s.algorithm == "PBMORL"}
+    assert smoke_q == {2, 1}
     t7 = EXPERIMENTS["table7"].specs(small, [0])
     ra = [s for s in t7 if s.algorithm == "RA"]
     assert {s.preference for s in ra} == {"none"} and len(ra) == 7  # once per MuJoCo task

@@ -1,0 +1,416 @@
+"""PD-MORL-lite: preference-driven MORL (Basaklar, Gumussoy & Ogras, ICLR 2023), as baselines.md
+§7 specifies it: one universal preference-conditioned MO-TD3 with HER-style preference
+relabelling, an angle term toward interpolated key-solution directions and partitioned
+preference sampling.
+
+- Networks: a deterministic actor π(s, w) → tanh scaled to the task's ctrlrange, and twin vector
+  critics Q1, Q2(s, a, w) → R^m, each with a Polyak (τ) target copy; delayed actor updates
+  (``policy_freq``) and target policy smoothing (clipped Gaussian noise, in units of half the
+  action range).
+- Critic: smooth-L1(Q_i, y) for i = 1, 2, with y = r + γ(1 − terminated)·Q′(s′, ã′, w) and Q′, per
+  sample, the target critic with the smaller wᵀQ; plus ``critic_angle_weight`` (1, unweighted:
+  our reading of the paper's critic loss, unverified against the code) times the mean angle
+  g(w̃, Q_i) = acos(clamp(cos(w̃, Q_i), 0, 0.9999)) in degrees. Time-limit truncation
+  bootstraps: the mask is ``terminated`` and the stored next observation is ``final_obs``.
+- Actor: −wᵀQ1(s, π(s, w), w) + 10·g(w̃, Q1).
+- w̃: an RBF interpolator (scipy ``RBFInterpolator``, thin-plate spline with a linear term, on
+  the first m − 1 simplex coordinates) from w to the unit directions of key solutions' objective
+  vectors (negative components clipped at 0; w's own direction where nothing positive is left).
+- Key-preference pre-run (``prerun_share`` of the budget, counted): every env copy trains on its
+  partition's centre (the Das–Dennis grid, H = 5) with no angle term; the grid evaluation at its
+  end gives the key solutions. The interpolator is refitted after every later grid evaluation.
+- Partitioned preference sampling: copy i owns Voronoi cell i mod P of the P grid centres on the
+  simplex and draws its w uniformly within that cell at every episode start. Each sampled
+  transition keeps its w or, with probability ``relabel_fraction``, is relabelled with a fresh
+  w ~ Dirichlet(1) (the reward vector does not depend on w).
+- Evaluation (DM: none, ignored): the suite's Evaluator on the grid weights, deterministic
+  actions, every ``eval_every`` steps and at the end; every evaluation goes to the EP (the output).
+- Observations: running mean/std (clipped to ±10) updated from the training copies; the buffer
+  stores raw observations, normalised with the current statistics when sampled; frozen at
+  evaluation. Actions: MuJoCo's ctrlrange per task (±1 for most; Hopper ±2, ±2, ±4; Humanoid ±0.4,
+  which its env does not clip), exploration noise clipped to it.
+
+Simplified ("lite"): a smaller net (hidden 128, PD-MORL 400) and fewer gradient updates per env
+step (``update_ratio`` 0.25: 5e5 Swimmer steps took 936 s on 2 shared cores); policy delay 2
+rather than Walker2d's 10 (fewer updates in all); the key solutions come from a short pre-run of
+the shared network rather than separately trained single-preference agents; continuous w rather
+than a 0.001 grid; the partitions are env copies of one process rather than 10 child processes.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+import torch
+import torch.nn.functional as F
+from scipy.interpolate import RBFInterpolator
+from torch import nn
+from tqdm import tqdm
+
+import envs
+from pbmorl.interface import Budget, RunResult
+from pbmorl.moppo.config import config_from_dict
+from pbmorl.moppo.evaluate import Evaluator
+from pbmorl.moppo.normalize import ObsNormalizer
+from pbmorl.moppo.population import MOPPODivergedError
+from pbmorl.moppo.rollout import NonFiniteActionError
+from pbmorl.recording import STOPS, RunRecorder
+from pbmorl.weights import das_dennis
+
+__all__ = ["PDMORL", "PDMORLConfig", "PreferenceInterpolator", "angle_deg", "twin_target",
+           "sample_in_cell"]
+
+_EVAL_SEED_OFFSET = 1_000_003  # as MOPPO's: evaluation copies apart from training's
+
+
+@dataclass(frozen=True)
+class PDMORLConfig:
+    """Attributes: network width; minibatch; discount; Adam step size; Polyak τ; actor delay;
+    target smoothing noise and its clip, exploration noise (fractions of half the action range);
+    env copies (None: one per partition); gradient updates per env step; uniformly random
+    actions for the first ``learning_starts`` env steps; buffer capacity; pre-run budget share;
+    evaluation period (env steps); relabelled share of each minibatch; angle weights in the actor
+    and critic losses; evaluation episodes (None: 6 for Humanoid, else 1); torch intra-op
+    threads (1: the minibatch matrices are small, and on the shared 2-core machine 2 threads
+    measured up to 5× slower per update); simulator options (``nthread``)."""
+
+    hidden: int = 128
+    batch_size: int = 256
+    gamma: float = 0.995
+    lr: float = 3e-4
+    tau: float = 0.005
+    policy_freq: int = 2
+    policy_noise: float = 0.2
+    noise_clip: float = 0.5
+    expl_noise: float = 0.1
+    num_envs: int | None = None
+    update_ratio: float = 0.25
+    learning_starts: int = 10_000
+    buffer_size: int = 1_000_000
+    prerun_share: float = 0.1
+    eval_every: int = 25_000
+    relabel_fraction: float = 0.5
+    actor_angle_weight: float = 10.0
+    critic_angle_weight: float = 1.0
+    eval_episodes: int | None = None
+    torch_threads: int = 1
+    env_options: dict[str, Any] = field(default_factory=dict)
+
+    @classmethod
+    def coerce(cls, config: Any) -> PDMORLConfig:
+        """``config`` itself if it is one, else built from a dict (None: defaults)."""
+        cfg = config if isinstance(config, cls) else config_from_dict(cls, config)
+        for name in ("hidden", "batch_size", "policy_freq", "buffer_size", "eval_every",
+                     "torch_threads", "num_envs", "eval_episodes"):
+            v = getattr(cfg, name)
+            if not (v is None and name in ("num_envs", "eval_episodes")) and (
+                    isinstance(v, bool) or not isinstance(v, int) or v < 1):
+                raise ValueError(f"PDMORLConfig.{name} must be a positive int, got {v!r}")
+        checks = {"gamma": 0 <= cfg.gamma < 1, "tau": 0 < cfg.tau <= 1, "lr": cfg.lr > 0,
+                  "update_ratio": cfg.update_ratio > 0, "prerun_share": 0 < cfg.prerun_share < 1,
+                  "relabel_fraction": 0 <= cfg.relabel_fraction <= 1,
+                  "learning_starts": cfg.learning_starts >= 0}
+        for name, ok in checks.items():
+            if not ok:
+                raise ValueError(f"PDMORLConfig.{name} out of range: {getattr(cfg, name)!r}")
+        return cfg
+
+
+def twin_target(q1: torch.Tensor, q2: torch.Tensor, w: torch.Tensor) -> torch.Tensor:
+    """Per sample, the vector (B, m) of the twin critic with the smaller wᵀQ (ties: Q1)."""
+    pick2 = (w * q2).sum(-1, keepdim=True) < (w * q1).sum(-1, keepdim=True)
+    return torch.where(pick2, q2, q1)
+
+
+def angle_deg(w_tilde: torch.Tensor, q: torch.Tensor) -> torch.Tensor:
+    """(B,) acos(clamp(cos(w̃, Q), 0, 0.9999)) in degrees, for w̃, Q (B, m)."""
+    cos = F.cosine_similarity(w_tilde, q, dim=-1)
+    return torch.rad2deg(torch.acos(torch.clamp(cos, 0.0, 0.9999)))
+
+
+def _unit(v: np.ndarray, w: np.ndarray) -> np.ndarray:
+    """Rows of max(v, 0) scaled to unit norm; w's direction where that is ~0. (n, m)."""
+    v = np.maximum(v, 0.0)
+    norm = np.linalg.norm(v, axis=-1, keepdims=True)
+    fallback = w / np.linalg.norm(w, axis=-1, keepdims=True)
+    return np.where(norm > 1e-9, v / np.maximum(norm, 1e-12), fallback)
+
+
+class PreferenceInterpolator:
+    """w (n, m) on the simplex → w̃ (n, m), unit directions interpolating the key solutions.
+
+    Args:
+        key_w: (k, m) key preferences. key_f: (k, m) their objective vectors (any scale).
+    """
+
+    def __init__(self, key_w: np.ndarray, key_f: np.ndarray) -> None:
+        key_w = np.asarray(key_w, dtype=np.float64)
+        self.m = key_w.shape[1]
+        self.key_dirs = _unit(np.asarray(key_f, dtype=np.float64), key_w)
+        self.rbf = RBFInterpolator(key_w[:, : self.m - 1], self.key_dirs)
+
+    def __call__(self, w: np.ndarray) -> np.ndarray:
+        w = np.asarray(w, dtype=np.float64)
+        return _unit(self.rbf(w[:, : self.m - 1]), w)
+
+
+def sample_in_cell(centres: np.ndarray, cell: int, rng: np.random.Generator) -> np.ndarray:
+    """A w (m,) uniform on the simplex within the Voronoi cell of ``centres[cell]`` (P, m)."""
+    m = centres.shape[1]
+    while True:
+        cand = rng.dirichlet(np.ones(m), size=256)
+        near = np.argmin(((cand[:, None] - centres[None]) ** 2).sum(-1), axis=1)
+        hits = cand[near == cell]
+        if len(hits):
+            return hits[0]
+
+
+def _mlp(n_in: int, hidden: int, n_out: int) -> nn.Sequential:
+    return nn.Sequential(nn.Linear(n_in, hidden), nn.ReLU(), nn.Linear(hidden, hidden),
+                         nn.ReLU(), nn.Linear(hidden, n_out))
+
+
+class Actor(nn.Module):
+    """π(s, w): (B, d), (B, m) → (B, act_dim) within [low, high]."""
+
+    def __init__(self, d: int, m: int, act: int, hidden: int, low: np.ndarray,
+                 high: np.ndarray) -> None:
+        super().__init__()
+        self.net = _mlp(d + m, hidden, act)
+        self.register_buffer("mid", torch.as_tensor((high + low) / 2, dtype=torch.float32))
+        self.register_buffer("span", torch.as_tensor((high - low) / 2, dtype=torch.float32))
+
+    def forward(self, s: torch.Tensor, w: torch.Tensor) -> torch.Tensor:
+        return self.mid + self.span * torch.tanh(self.net(torch.cat([s, w], -1)))
+
+
+class TwinCritic(nn.Module):
+    """Q1, Q2(s, a, w): (B, d), (B, act), (B, m) → two (B, m)."""
+
+    def __init__(self, d: int, m: int, act: int, hidden: int) -> None:
+        super().__init__()
+        self.q1, self.q2 = _mlp(d + act + m, hidden, m), _mlp(d + act + m, hidden, m)
+
+    def forward(self, s: torch.Tensor, a: torch.Tensor, w: torch.Tensor
+                ) -> tuple[torch.Tensor, torch.Tensor]:
+        x = torch.cat([s, a, w], -1)
+        return self.q1(x), self.q2(x)
+
+
+class Agent:
+    """The MO-TD3 learner: networks, targets, optimisers and one gradient update."""
+
+    def __init__(self, d: int, m: int, low: np.ndarray, high: np.ndarray, cfg: PDMORLConfig,
+                 seed: int) -> None:
+        self.cfg, self.m = cfg, m
+        with torch.random.fork_rng(devices=[]):
+            torch.manual_seed(seed)
+            self.actor = Actor(d, m, len(low), cfg.hidden, low, high)
+            self.critic = TwinCritic(d, m, len(low), cfg.hidden)
+        self.actor_t = Actor(d, m, len(low), cfg.hidden, low, high)
+        self.critic_t = TwinCritic(d, m, len(low), cfg.hidden)
+        self.actor_t.load_state_dict(self.actor.state_dict())
+        self.critic_t.load_state_dict(self.critic.state_dict())
+        self.opt_a = torch.optim.Adam(self.actor.parameters(), lr=cfg.lr, fused=True)
+        self.opt_c = torch.optim.Adam(self.critic.parameters(), lr=cfg.lr, fused=True)
+        self.gen = torch.Generator().manual_seed(seed + 1)
+        self.low = torch.as_tensor(low, dtype=torch.float32)
+        self.high = torch.as_tensor(high, dtype=torch.float32)
+        self.updates = 0
+
+    def update(self, s: torch.Tensor, a: torch.Tensor, r: torch.Tensor, s2: torch.Tensor,
+               term: torch.Tensor, w: torch.Tensor, w_tilde: torch.Tensor | None
+               ) -> tuple[float, float | None]:
+        """One critic step (and, every ``policy_freq``, an actor step and target update) on a
+        minibatch: s, s2 (B, d) normalised; a (B, act); r (B, m) raw; term (B,) 0/1; w (B, m);
+        w_tilde (B, m) or None (no angle term). Returns the losses (the actor's or None)."""
+        cfg = self.cfg
+        with torch.no_grad():
+            noise = torch.randn(a.shape, generator=self.gen) * cfg.policy_noise
+            noise = noise.clamp(-cfg.noise_clip, cfg.noise_clip) * self.actor.span
+            a2 = torch.clamp(self.actor_t(s2, w) + noise, self.low, self.high)
+            y = r + cfg.gamma * (1.0 - term)[:, None] * twin_target(*self.critic_t(s2, a2, w), w)
+        q1, q2 = self.critic(s, a, w)
+        loss_c = F.smooth_l1_loss(q1, y) + F.smooth_l1_loss(q2, y)
+        if w_tilde is not None and cfg.critic_angle_weight:
+            loss_c = loss_c + cfg.critic_angle_weight * (angle_deg(w_tilde, q1).mean()
+                                                         + angle_deg(w_tilde, q2).mean())
+        self._step(self.opt_c, loss_c, "critic loss")
+        self.updates += 1
+        if self.updates % cfg.policy_freq:
+            return float(loss_c.detach()), None
+        q = self.critic.q1(torch.cat([s, self.actor(s, w), w], -1))
+        loss_a = -(w * q).sum(-1).mean()
+        if w_tilde is not None and cfg.actor_angle_weight:
+            loss_a = loss_a + cfg.actor_angle_weight * angle_deg(w_tilde, q).mean()
+        self._step(self.opt_a, loss_a, "actor loss")
+        with torch.no_grad():
+            for net, tgt in ((self.actor, self.actor_t), (self.critic, self.critic_t)):
+                for p, pt in zip(net.parameters(), tgt.parameters(), strict=True):
+                    pt.lerp_(p, cfg.tau)
+        return float(loss_c.detach()), float(loss_a.detach())
+
+    def _step(self, opt: torch.optim.Optimizer, loss: torch.Tensor, what: str) -> None:
+        if not bool(torch.isfinite(loss)):
+            raise FloatingPointError(what)
+        opt.zero_grad()
+        loss.backward()
+        opt.step()
+
+    def act(self, z: np.ndarray, w: np.ndarray) -> np.ndarray:
+        """Deterministic actions (n, act) for normalised observations z (n, d) and w (n, m)."""
+        with torch.no_grad():
+            return self.actor(torch.as_tensor(z, dtype=torch.float32),
+                              torch.as_tensor(w, dtype=torch.float32)).numpy()
+
+
+class _GridPolicy:
+    """The Evaluator's view of π(·, w_k), k < K: ``mean_np`` (K, E, d) → (K, E, act)."""
+
+    def __init__(self, agent: Agent, weights: np.ndarray) -> None:
+        self.agent, self.weights = agent, weights
+
+    def mean_np(self, z: np.ndarray) -> np.ndarray:
+        K, E, d = z.shape
+        w = np.repeat(self.weights, E, axis=0)
+        return self.agent.act(z.reshape(K * E, d), w).reshape(K, E, -1)
+
+
+class ReplayBuffer:
+    """Preallocated transitions: raw obs and next obs (N, d), actions (N, act), objective rewards
+    (N, m), terminated (N,) and the w each was collected under (N, m); float32."""
+
+    def __init__(self, capacity: int, d: int, act: int, m: int) -> None:
+        self.cap, self.n, self.pos = capacity, 0, 0
+        f32 = np.float32
+        self.s, self.s2 = np.zeros((capacity, d), f32), np.zeros((capacity, d), f32)
+        self.a, self.r = np.zeros((capacity, act), f32), np.zeros((capacity, m), f32)
+        self.term, self.w = np.zeros(capacity, f32), np.zeros((capacity, m), f32)
+
+    def add(self, s, a, r, s2, term, w) -> None:
+        """Add a batch of B transitions (arrays with leading dimension B)."""
+        idx = (self.pos + np.arange(len(s))) % self.cap
+        self.s[idx], self.a[idx], self.r[idx], self.s2[idx] = s, a, r, s2
+        self.term[idx], self.w[idx] = term, w
+        self.pos = int((self.pos + len(s)) % self.cap)
+        self.n = min(self.n + len(s), self.cap)
+
+
+class PDMORL:
+    """PD-MORL-lite; see the module docstring."""
+
+    name = "PD-MORL"
+    config_class = PDMORLConfig
+
+    def run(self, task_id: str, budget: Budget, seed: int, decision_maker: Any = None,
+            config: PDMORLConfig | dict | None = None, progress: bool = True) -> RunResult:
+        cfg = PDMORLConfig.coerce(config)
+        spec = envs.task_spec(task_id)
+        if spec.kind != "mujoco":
+            raise ValueError(f"PD-MORL runs on the MuJoCo tasks only ({envs.MUJOCO_TASK_IDS}), "
+                             f"not {task_id}")
+        m, d = spec.n_obj, spec.obs_dim
+        grid = das_dennis(m, 5)
+        P = len(grid)
+        B = cfg.num_envs or P
+        total = budget.total(1)
+        n_steps = total // B
+        n_pre = max(1, round(cfg.prerun_share * total / B))
+        if n_steps < n_pre + 1:
+            raise ValueError(f"PD-MORL on {task_id}: budget {total} gives {n_steps} batched steps "
+                             f"of {B} copies; the key-preference pre-run takes {n_pre} and at "
+                             "least one more is needed")
+        torch.set_num_threads(cfg.torch_threads)
+        sim = envs.make_batched(task_id, B, seed=seed, **cfg.env_options)
+        low, high = sim.action_low.astype(np.float64), sim.action_high.astype(np.float64)
+        eval_opts = {k: v for k, v in cfg.env_options.items() if k != "nthread"}
+        episodes = cfg.eval_episodes or (6 if task_id == "MO-Humanoid-v2" else 1)
+        evaluator = Evaluator(task_id, P, episodes, seed + _EVAL_SEED_OFFSET, eval_opts)
+        agent = Agent(d, m, low, high, cfg, seed)
+        policy = _GridPolicy(agent, grid)
+        obs_norm = ObsNormalizer(1, d)
+        buf = ReplayBuffer(min(cfg.buffer_size, n_steps * B), d, len(low), m)
+        rng = np.random.default_rng(np.random.SeedSequence([seed, 23]))
+        cells = np.arange(B) % P
+        w_env = grid[cells].copy()  # the pre-run trains each copy on its partition's centre
+        rec = RunRecorder(self.name, task_id, seed, budget, cfg, m)
+        rec.extra.update({"prerun_env_steps": n_pre * B, "num_envs": B,
+                          "action_low": low.tolist(), "action_high": high.tolist()})
+        interp: PreferenceInterpolator | None = None
+        evals: list[int] = []
+        credit, next_eval = 0.0, n_pre * B + cfg.eval_every
+        obs = sim.reset()
+        bar = tqdm(total=n_steps * B, disable=not progress, unit="step",
+                   desc=f"PD-MORL {task_id} seed {seed}")
+
+        def evaluate() -> np.ndarray:
+            nonlocal interp
+            try:
+                f, steps = evaluator.evaluate(policy, obs_norm)
+            except NonFiniteActionError as err:
+                raise MOPPODivergedError(task_id, [0], len(evals), "actions") from err
+            rec.record(f, grid, len(evals), steps)
+            evals.append(rec.train_env_steps)
+            interp = PreferenceInterpolator(grid, f)
+            return f
+
+        try:
+            for t in range(n_steps):
+                z = obs_norm.normalize(obs[None], update=True)[0]
+                if rec.train_env_steps < cfg.learning_starts:
+                    a = rng.uniform(low, high, size=(B, len(low)))
+                else:
+                    a = agent.act(z, w_env).astype(np.float64)
+                    a += rng.normal(size=a.shape) * cfg.expl_noise * (high - low) / 2
+                    a = np.clip(a, low, high)
+                st = sim.step(a)
+                buf.add(obs, a, st.objectives, st.final_obs, st.terminated, w_env)
+                rec.train_env_steps += B
+                bar.update(B)
+                if t >= n_pre:
+                    for i in st.episodes.index:  # a new episode: a new w within the partition
+                        w_env[i] = sample_in_cell(grid, int(cells[i]), rng)
+                obs = st.obs
+                if rec.train_env_steps >= cfg.learning_starts:
+                    credit += B * cfg.update_ratio  # updates owed, made once a batch is stored
+                if buf.n >= cfg.batch_size:
+                    while credit >= 1.0:
+                        credit -= 1.0
+                        self._update(agent, buf, obs_norm, interp, rng, cfg, task_id, len(evals))
+                if t == n_pre - 1:  # the key solutions; the interpolator from here on
+                    rec.extra["key_objectives"] = evaluate().tolist()
+                    for i in range(B):
+                        w_env[i] = sample_in_cell(grid, int(cells[i]), rng)
+                elif rec.train_env_steps >= next_eval or t == n_steps - 1:
+                    evaluate()
+                    next_eval += cfg.eval_every
+        except STOPS as err:  # a clean stop keeps everything recorded so far
+            raise rec.stopped(err) from err
+        finally:
+            bar.close()
+        rec.extra.update({"updates": agent.updates, "evaluated_at": evals})
+        return rec.result()
+
+    @staticmethod
+    def _update(agent: Agent, buf: ReplayBuffer, obs_norm: ObsNormalizer,
+                interp: PreferenceInterpolator | None, rng: np.random.Generator,
+                cfg: PDMORLConfig, task_id: str, iteration: int) -> None:
+        """Sample a minibatch, relabel part of its preferences, and update the agent."""
+        idx = rng.integers(0, buf.n, size=cfg.batch_size)
+        w = buf.w[idx].copy()
+        relabel = rng.random(cfg.batch_size) < cfg.relabel_fraction
+        w[relabel] = rng.dirichlet(np.ones(w.shape[1]), size=int(relabel.sum()))
+        s = obs_norm.normalize(buf.s[idx][None], update=False)[0]
+        s2 = obs_norm.normalize(buf.s2[idx][None], update=False)[0]
+
+        def t(x: np.ndarray) -> torch.Tensor:
+            return torch.as_tensor(x, dtype=torch.float32)
+
+        w_tilde = None if interp is None else t(interp(w))
+        try:
+            agent.update(t(s), t(buf.a[idx]), t(buf.r[idx]), t(s2), t(buf.term[idx]), t(w),
+                         w_tilde)
+        except FloatingPointError as err:
+            raise MOPPODivergedError(task_id, [0], iteration, f"PD-MORL {err}") from err

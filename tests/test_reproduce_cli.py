@@ -1,0 +1,82 @@
+"""The table and figure commands end to end at the smoke budget: outputs well formed, figures
+drawn from the same records, and a grid killed midway resumes to the same table."""
+
+from __future__ import annotations
+
+import glob
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import pandas as pd
+import pytest
+
+from reproduce import check_outputs, fig7, plot_front, table7
+
+ARGS = ["--budget", "smoke", "--only", "MO-Swimmer-v2", "--workers", "1", "--no-progress"]
+
+
+def _args(tmp, name):
+    return [*ARGS, "--runs", str(tmp / f"runs_{name}"), "--out", str(tmp / f"out_{name}")]
+
+
+@pytest.fixture(scope="module")
+def uninterrupted(tmp_path_factory):
+    tmp = tmp_path_factory.mktemp("grid")
+    assert table7.main(_args(tmp, "a")) == 0
+    return tmp
+
+
+def test_table_outputs_are_well_formed_and_name_their_command(uninterrupted):
+    out = uninterrupted / "out_a"
+    assert check_outputs.problems("table7", str(out), ["MO-Swimmer-v2"]) == []
+    t = pd.read_csv(out / "table7.csv")
+    # PBMORL, PGMORL and RA on both preferences, two metrics; the paper's values beside ours
+    assert len(t) == 3 * 2 * 2 and t.paper_mean.notna().all() and (t.seeds == 1).all()
+    md = (out / "table7.md").read_text()
+    assert "python -m reproduce.table7 --budget smoke" in md and "budget smoke" in md
+    records = glob.glob(str(uninterrupted / "runs_a" / "smoke" / "*" / "*" / "*.json"))
+    assert len(records) == 4  # PGMORL and RA ran once for both preferences
+    assert check_outputs.problems("table7", str(out)) != []  # the full table would miss rows
+
+
+def test_figures_and_plot_front_draw_from_the_stored_records(uninterrupted, monkeypatch):
+    import reproduce.runner as runner
+
+    def no_new_runs(*_a, **_k):
+        raise AssertionError("a figure reran a stored run")
+    monkeypatch.setattr(runner, "execute", no_new_runs)
+    assert fig7.main(_args(uninterrupted, "a")) == 0
+    for ext in ("png", "pdf"):
+        assert os.path.getsize(uninterrupted / "out_a" / f"fig7.{ext}") > 1000
+    records = sorted(glob.glob(str(uninterrupted / "runs_a" / "smoke" / "*" / "*" / "*.json")))
+    out = uninterrupted / "fronts.png"
+    assert plot_front.main([*records, "--out", str(out), "--all-points"]) == 0
+    assert out.exists() and (uninterrupted / "fronts.pdf").exists()
+    with pytest.raises(SystemExit):
+        plot_front.main([str(uninterrupted / "out_a" / "table7.csv")])
+
+
+def test_a_grid_killed_midway_resumes_to_the_same_table(uninterrupted):
+    tmp = uninterrupted
+    runs = tmp / "runs_b"
+    cmd = [sys.executable, "-m", "reproduce.table7", *_args(tmp, "b")]
+    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                            env={**os.environ, "OMP_NUM_THREADS": "1"})
+    deadline = time.time() + 300
+    while time.time() < deadline and proc.poll() is None:
+        if glob.glob(str(runs / "smoke" / "*" / "*" / "*.json")):
+            break
+        time.sleep(0.2)
+    proc.send_signal(signal.SIGKILL)
+    proc.wait()
+    done = glob.glob(str(runs / "smoke" / "*" / "*" / "*.json"))
+    assert 1 <= len(done) < 4, "kill the grid after its first record, before its last"
+    assert table7.main(_args(tmp, "b")) == 0
+    a = pd.read_csv(tmp / "out_a" / "table7.csv")
+    b = pd.read_csv(tmp / "out_b" / "table7.csv")
+    pd.testing.assert_frame_equal(a, b)
+    assert not glob.glob(str(runs / "**" / "*.lock"), recursive=True)
+    assert not glob.glob(str(runs / "**" / ".*tmp*"), recursive=True)
