@@ -31,13 +31,16 @@ def _axes(fig: plt.Figure, rows: int, cols: int, i: int, m: int) -> plt.Axes:
 
 
 def plot_front_sets(ax: plt.Axes, sets: Sequence[tuple[str, np.ndarray]], names: Sequence[str],
-                    title: str) -> None:
-    """Scatter labelled (label, F (n, m)) sets on ``ax`` (2-D, or 3-D for m = 3)."""
+                    title: str, styles: dict[str, int] | None = None) -> None:
+    """Scatter labelled (label, F (n, m)) sets on ``ax`` (2-D, or 3-D for m = 3); ``styles``
+    fixes each label's colour and marker index (default: the order of ``sets``)."""
     for j, (label, F) in enumerate(sets):
         F = np.asarray(F, dtype=float)
         if F.size == 0:
             continue
-        ax.scatter(*F.T, marker=MARKERS[j % len(MARKERS)], s=18, alpha=0.75, label=label)
+        k = j if styles is None else styles[label]
+        ax.scatter(*F.T, marker=MARKERS[k % len(MARKERS)], color=f"C{k % 10}", s=18, alpha=0.75,
+                   label=label)
     ax.set_xlabel(names[0], fontsize=7)
     ax.set_ylabel(names[1], fontsize=7)
     if len(names) == 3:
@@ -62,6 +65,8 @@ def front_panels(ctx: Context, panels: Sequence[tuple[str, str]] | None = None,
         panels = [(t, p) for t in tasks for p in exp.preferences(t)]
     rows = int(np.ceil(len(panels) / ncols))
     fig = plt.figure(figsize=(3.2 * min(ncols, len(panels)), 2.9 * rows))
+    styles = {c.label: k for k, c in enumerate(cols)}
+    legend_of: list[str] | None = None
     for i, (task, pref) in enumerate(panels):
         spec = envs.task_spec(task)
         ax = _axes(fig, rows, min(ncols, len(panels)), i, spec.n_obj)
@@ -70,11 +75,12 @@ def front_panels(ctx: Context, panels: Sequence[tuple[str, str]] | None = None,
             F = _ep(ctx, task, c, pref, seed) if _applies(c, task) else None
             if F is not None:
                 sets.append((c.label, F))
-        plot_front_sets(ax, sets, spec.objective_names,
-                        f"{task}, DM prefers {pref}" if pref.startswith("f") else
-                        f"{task}, {pref}")
-        if i == 0:
+        kind = "fuzzy, 0.7 on" if pref.startswith("fz") else "DM prefers"
+        plot_front_sets(ax, sets, spec.objective_names, f"{task}, {kind} f{pref[-1]}", styles)
+        labels = [lab for lab, _ in sets]
+        if sets and labels != legend_of:  # a legend wherever the columns shown change
             ax.legend(fontsize=6, loc="best")
+            legend_of = labels
     fig.suptitle(f"{exp.name}: {exp.title} (seed {seed}; budget {ctx.budget.name})",
                  fontsize=9)
     fig.tight_layout()
