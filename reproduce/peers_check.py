@@ -1,11 +1,11 @@
-"""A short measured comparison of the implemented peers with PBMORL on one MuJoCo task
-(``python -m reproduce.peers_check``).
+"""A short measured comparison of the implemented peers with PBMORL on one task
+(``python -m reproduce.peers_check``): a MuJoCo task, or MMSD-v1 for MOIA.
 
 Every algorithm runs with its default configuration at the same small budget and seeds, with a
-simulated decision maker preferring one objective (a-priori methods read its weights; RA and
-PGMORL ignore it); ε* and ε̄ of each output set (in thousands for MuJoCo) are tabulated beside the
-paper's ε* for PBMORL and the peer (Tables 6–7, 8×10^6 env steps). Each run is stored under
-``results/peers_check/runs/`` and skipped when present.
+simulated decision maker preferring one objective (a-priori methods read its weights; RA, PGMORL,
+PD-MORL and MOIA ignore it); ε* and ε̄ of each output set (in thousands for MuJoCo) are tabulated
+beside the paper's ε* for PBMORL and the peer (Tables 6–8, at Table 4's budget). Each run is
+stored under ``<out>/runs/`` and skipped when present.
 """
 
 from __future__ import annotations
@@ -20,6 +20,7 @@ import pandas as pd
 
 import envs
 from baselines.meta_morl import METAMORL
+from baselines.moia import MOIA
 from baselines.mompo import MOMPO
 from baselines.moral import MORAL
 from baselines.morl_adaptation import MORLAdaptation
@@ -35,37 +36,46 @@ __all__ = ["main"]
 
 ALGORITHMS = {"PBMORL": PBMORL, "RA": RA, "PGMORL": PGMORL, "MORAL": MORAL, "MOMPO": MOMPO,
               "META-MORL": METAMORL, "MORL-Adaptation": MORLAdaptation,
-              "PD-MORL": PDMORL}
+              "PD-MORL": PDMORL, "MOIA": MOIA}
 PAPER = os.path.join(os.path.dirname(__file__), "..", "..", "shared", "paper", "tables")
 
 
 def _paper_eps_star(task: str, pref: str) -> dict[str, float]:
     out: dict[str, float] = {}
-    for n in (6, 7):
+    for n in (6, 7, 8):
         path = os.path.join(PAPER, f"table{n:02d}.csv")
         if not os.path.exists(path):
             continue
         t = pd.read_csv(path)
-        t = t[(t.env == task.replace("MO-", "")) & (t.preferred_objective == pref)
+        env = "MMSD" if task == "MMSD-v1" else task.replace("MO-", "")
+        t = t[(t.env == env) & (t.preferred_objective == pref)
               & (t.metric == "eps_star")]
         for _, row in t.iterrows():
-            out.setdefault(row.algorithm, float(row["mean"]))
+            out.setdefault(row.algorithm.replace("PDMORL", "PD-MORL"), float(row["mean"]))
     return out
 
 
 def main(argv: Sequence[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m reproduce.peers_check", description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--task", default="MO-Swimmer-v2", choices=list(envs.MUJOCO_TASK_IDS))
+    parser.add_argument("--task", default="MO-Swimmer-v2",
+                        choices=[*envs.MUJOCO_TASK_IDS, "MMSD-v1"])
     parser.add_argument("--prefers", type=int, default=1, help="preferred objective, 1-based")
     parser.add_argument("--env-steps", type=int, default=200_000)
     parser.add_argument("--seeds", nargs="+", type=int, default=[0, 1, 2])
     parser.add_argument("--queries", type=int, default=40)
     parser.add_argument("--out", default=os.path.join("results", "peers_check"))
-    parser.add_argument("--algorithms", nargs="+", default=list(ALGORITHMS),
-                        choices=list(ALGORITHMS), help="a subset to run (default: all)")
+    parser.add_argument("--algorithms", nargs="+", default=None, choices=list(ALGORITHMS),
+                        help="a subset to run (default: all that apply to the task)")
     args = parser.parse_args(argv)
     spec = envs.task_spec(args.task)
+    applies = {"MOIA": spec.kind == "mmsd", "PD-MORL": spec.kind == "mujoco",
+               "RA": spec.kind == "mujoco", "PGMORL": spec.kind == "mujoco"}
+    if args.algorithms is None:
+        args.algorithms = [a for a in ALGORITHMS if applies.get(a, True)]
+    wrong = [a for a in args.algorithms if not applies.get(a, True)]
+    if wrong:
+        parser.error(f"{', '.join(wrong)} do(es) not apply to {args.task}")
     pref = args.prefers - 1
     if not 0 <= pref < spec.n_obj:
         parser.error(f"--prefers must be in 1..{spec.n_obj}")
@@ -98,7 +108,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     lines = [f"# Peers on {args.task}, DM prefers f{args.prefers}, {args.env_steps:,} env steps, "
              f"seeds {args.seeds}", "", f"Command: `{command}`. ε in thousands; lower is better.",
              "", "| algorithm | ε* mean (std) | ε̄ mean (std) | EP size | s per run | "
-             "paper ε* (8×10^6 steps) |", "|---|---|---|---|---|---|"]
+             "paper ε* (Table 4 budget) |", "|---|---|---|---|---|---|"]
     for name in args.algorithms:
         g = df[df.algorithm == name]
         ref = paper.get(name)
