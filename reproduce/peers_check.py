@@ -106,7 +106,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     command = ("python -m reproduce.peers_check " + " ".join(
         sys.argv[1:] if argv is None else list(argv))).strip()
     lines = [f"# Peers on {args.task}, DM prefers f{args.prefers}, {args.env_steps:,} env steps, "
-             f"seeds {args.seeds}", "", f"Command: `{command}`. ε in thousands; lower is better.",
+             f"seeds {args.seeds}", "",
+             f"Command: `{command}`. ε in thousands for MuJoCo (MMSD: as is); lower is better.",
              "", "| algorithm | ε* mean (std) | ε̄ mean (std) | EP size | s per run | "
              "paper ε* (Table 4 budget) |", "|---|---|---|---|---|---|"]
     for name in args.algorithms:
