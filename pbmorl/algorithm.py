@@ -23,6 +23,7 @@ every hyperparameter the paper varies (κ1/κ2, α, β, η, queries, seeding sha
 
 from __future__ import annotations
 
+import copy
 from dataclasses import dataclass, field, replace
 from typing import Any, Literal
 
@@ -31,7 +32,7 @@ from tqdm import tqdm
 
 import envs
 from pbmorl.consult import random_pair, select_pair
-from pbmorl.decision import ask
+from pbmorl.decision import QueryContext, ask, wants_context
 from pbmorl.interface import Budget, RunResult
 from pbmorl.moppo import MOPPO, MOPPOConfig, WithMOPPO
 from pbmorl.preference.gp import EvidenceSelectedGP, PreferenceGP
@@ -203,14 +204,21 @@ class PBMORL:
         next_id = K
         seen_lo = np.full(spec.n_obj, np.inf)
         seen_hi = np.full(spec.n_obj, -np.inf)
+        with_context = wants_context(decision_maker)
+        snapshots: dict[tuple[float, ...], dict] = {}  # policy of each EP / current vector
 
         def train(offer: bool) -> None:
-            nonlocal it, F_now, seen_lo, seen_hi
+            nonlocal it, F_now, seen_lo, seen_hi, snapshots
             step = trainer.step()
             rec.train_env_steps += step.train_env_steps
             rec.record(step.objectives, step.weights, it, step.eval_env_steps, offer=offer,
                        tags=[{"policy": int(p)} for p in lineage])
             F_now = step.objectives
+            if with_context:  # keep the snapshot of every policy a query or the EP may show
+                live = {tuple(float(x) for x in F) for F in rec.archive.objectives}
+                snapshots = {k: v for k, v in snapshots.items() if k in live}
+                for k in range(trainer.K):
+                    snapshots[tuple(float(x) for x in F_now[k])] = trainer.snapshot(k)
             seen_lo = np.minimum(seen_lo, F_now.min(axis=0))
             seen_hi = np.maximum(seen_hi, F_now.max(axis=0))
             it += 1
@@ -239,6 +247,10 @@ class PBMORL:
                         mean, var = model.predict(cand_F)
                         i, j = select_pair(mean, var, data.counts(cand_id), len(rec.queries),
                                            cfg.alpha)
+                    if with_context:
+                        decision_maker.receive_context(self._context(
+                            task_id, trainer, rec, model if fitted else None, snapshots,
+                            (cand_F[i], cand_F[j]), cfg.n_queries))
                     answer = ask(decision_maker, cand_F[i], cand_F[j])
                     data.add(cand_F[i], cand_F[j], int(answer), cand_id[i], cand_id[j])
                     rec.queries.append({"round": r, "env_steps": rec.train_env_steps,
@@ -262,11 +274,34 @@ class PBMORL:
                         next_id += 1
                 for _ in range(cfg.iterations_per_round):
                     train(offer=True)
+            if with_context:
+                decision_maker.receive_context(self._context(
+                    task_id, trainer, rec, model if fitted else None, snapshots, None,
+                    cfg.n_queries))
         except STOPS as err:  # a clean stop keeps everything recorded so far
             raise rec.stopped(err) from err
         finally:
             bar.close()
         return rec.result()
+
+    @staticmethod
+    def _context(task_id: str, trainer: MOPPO, rec: RunRecorder, model: Any,
+                 snapshots: dict[tuple[float, ...], dict],
+                 pair: tuple[np.ndarray, np.ndarray] | None, n_queries: int) -> QueryContext:
+        """The query's context (read-only: the model is copied before it predicts)."""
+        ep = rec.archive.objectives.copy()
+        mean = var = None
+        if model is not None and len(ep):
+            mean, var = copy.deepcopy(model).predict(ep)
+            mean, var = np.asarray(mean, dtype=float), np.asarray(var, dtype=float)
+        keys = [tuple(float(x) for x in F) for F in (pair if pair is not None else ())]
+        keys += [tuple(float(x) for x in F) for F in ep]
+        return QueryContext(
+            task_id=task_id, pair=None if pair is None else (pair[0].copy(), pair[1].copy()),
+            query_index=len(rec.queries), n_queries=n_queries,
+            env_steps=rec.train_env_steps, ep=ep, ep_mean=mean, ep_var=var,
+            snapshots={k: snapshots[k] for k in keys if k in snapshots},
+            obs_clip=float(trainer.cfg.obs_clip), norm_eps=float(trainer.cfg.norm_eps))
 
     @staticmethod
     def _apply(trainer: MOPPO, tasks: list) -> list[int]:

@@ -4,20 +4,26 @@ A decision maker compares two objective vectors, ``compare(F1, F2)``, and answer
 :class:`Answer.BETTER` (F1 preferred), :class:`Answer.WORSE` (F2 preferred) or
 :class:`Answer.INDIFFERENT`. PBMORL only ever sees these three answers; a simulated DM answers by
 a hidden utility (method.md "Decision makers"), a human through the console here or, later, the
-browser.
+browser (:mod:`pbmorl.interactive`).
+
+A decision maker that sets ``wants_context = True`` and has ``receive_context(ctx)`` is also given
+a :class:`QueryContext` before each ``compare`` and once at the end of the run; every other
+decision maker (the simulated and console ones) sees only the two vectors, exactly as before.
 """
 
 from __future__ import annotations
 
 import sys
 from collections.abc import Callable
+from dataclasses import dataclass, field
 from enum import IntEnum
-from typing import IO, Protocol, runtime_checkable
+from typing import IO, Any, Protocol, runtime_checkable
 
 import numpy as np
 
 __all__ = ["Answer", "DecisionMaker", "SimulatedDM", "ConsoleDM", "DecisionMakerStopped",
-           "prefers_objective", "fuzzy_preference", "ask", "a_priori_weights"]
+           "prefers_objective", "fuzzy_preference", "ask", "a_priori_weights", "QueryContext",
+           "wants_context"]
 
 
 class Answer(IntEnum):
@@ -37,6 +43,46 @@ class DecisionMaker(Protocol):
     def compare(self, F1: np.ndarray, F2: np.ndarray) -> Answer:
         """Compare two objective vectors (m,): BETTER if F1 is preferred."""
         ...
+
+
+@dataclass
+class QueryContext:
+    """What a context-aware decision maker is told besides the two vectors (see the module doc).
+
+    Attributes:
+        task_id: the task. pair: the two objective vectors about to be compared, or None for the
+            final context given when the run ends.
+        query_index: queries asked before this one. n_queries: the run's query budget q.
+        env_steps: training env steps so far.
+        ep: the current EP's objective vectors (n, m).
+        ep_mean, ep_var: the preference model's predictions on ``ep`` (None before its first fit).
+        snapshots: ``MOPPO.snapshot`` of the policy behind each vector of ``pair`` and ``ep``,
+            keyed by the vector as a tuple of floats.
+        obs_clip, norm_eps: the observation normaliser's settings (to run a snapshot).
+    """
+
+    task_id: str
+    pair: tuple[np.ndarray, np.ndarray] | None
+    query_index: int
+    n_queries: int
+    env_steps: int
+    ep: np.ndarray
+    ep_mean: np.ndarray | None = None
+    ep_var: np.ndarray | None = None
+    snapshots: dict[tuple[float, ...], dict[str, Any]] = field(default_factory=dict)
+    obs_clip: float = 10.0
+    norm_eps: float = 1e-8
+
+    def snapshot(self, F: np.ndarray) -> dict[str, Any] | None:
+        """The snapshot of the policy with objective vector F, if known."""
+        return self.snapshots.get(tuple(float(x) for x in np.asarray(F)))
+
+
+def wants_context(dm: object) -> bool:
+    """Whether ``dm`` asked for :class:`QueryContext` (``wants_context`` true and a
+    ``receive_context`` method)."""
+    return getattr(dm, "wants_context", False) is True and callable(
+        getattr(dm, "receive_context", None))
 
 
 def ask(dm: DecisionMaker, F1: np.ndarray, F2: np.ndarray) -> Answer:

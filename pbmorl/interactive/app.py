@@ -1,0 +1,171 @@
+"""``python -m pbmorl.interactive``: PBMORL with a person answering on a local web page.
+
+    python -m pbmorl.interactive --task MO-Swimmer-v2 --budget 200000 --session my-session
+
+prints the page's URL (127.0.0.1 only, with the session token) and trains; at each consultation
+the page shows both candidates (rollout videos, objective vectors, the EP with both highlighted),
+queries used out of the budget, env steps and the preference model's top policies. Rerunning the
+same command (options may be omitted; a given option must match the session) resumes at the
+same question by deterministic replay (see :mod:`pbmorl.interactive.session`; replay costs the
+training time up to that question). When the run ends the page lists the preferred policies with
+their videos and policy files; the server keeps serving until "Close session" or Ctrl-C
+(``--exit-when-done`` exits at once). ``--console`` answers at the terminal instead (the console
+decision maker, with the same session log), for machines without a browser.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+import time
+
+os.environ.setdefault("MUJOCO_GL", "egl")
+
+__all__ = ["main", "objective_units"]
+
+
+def objective_units(task_id: str) -> list[str]:
+    """Short unit labels of a task's objectives: episode returns of the per-step objectives of
+    README's Environments table (speeds summed in m/s per control step)."""
+    import envs
+
+    spec = envs.task_spec(task_id)
+    if spec.kind == "mmsd":
+        return ["(return, 0 to 1)"] * spec.n_obj
+    return ["(Σ m/s)" if "speed" in n else "(Σ reward)" for n in spec.objective_names]
+
+
+def _parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="python -m pbmorl.interactive", description=__doc__,
+                                formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--task", help="task id (e.g. MO-Swimmer-v2, MMSD-v1)")
+    p.add_argument("--budget", type=int, help="training env steps of the run")
+    p.add_argument("--seed", type=int, help="run seed (new sessions: 0)")
+    p.add_argument("--queries", type=int, help="queries q (new sessions: the config's, 40)")
+    p.add_argument("--config", help="PBMORL config overrides as JSON, e.g. "
+                   "'{\"moppo\": {\"num_envs\": 2}}'")
+    p.add_argument("--session", default="pbmorl-session", help="session directory")
+    p.add_argument("--host", default="127.0.0.1", help="only 127.0.0.1 is accepted")
+    p.add_argument("--port", type=int, default=0,
+                   help="port (0: the session's previous one if free, else any free one)")
+    p.add_argument("--top", type=int, default=3, help="preferred policies listed at the end")
+    p.add_argument("--video-size", default="240x180", help="WIDTHxHEIGHT of rollout videos")
+    p.add_argument("--video-frames", type=int, default=80, help="frames per video at most")
+    p.add_argument("--no-video", action="store_true", help="show no rollout videos")
+    p.add_argument("--console", action="store_true", help="answer at the terminal instead")
+    p.add_argument("--exit-when-done", action="store_true", help="exit when the run ends")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    return p
+
+
+def main(argv: list[str] | None = None) -> int:
+    a = _parser().parse_args(argv)
+    from pbmorl.algorithm import PBMORL
+    from pbmorl.decision import ConsoleDM
+    from pbmorl.interactive.dm import LoggedDM, WebDM
+    from pbmorl.interactive.server import SessionState, start_server
+    from pbmorl.interactive.session import Session, SessionMismatchError
+    from pbmorl.interface import Budget, RunResult, RunStoppedError
+
+    if a.host != "127.0.0.1":
+        print(f"error: the server binds 127.0.0.1 only, not {a.host}", file=sys.stderr)
+        return 2
+    config = json.loads(a.config) if a.config else None
+    if a.queries is not None:
+        config = {**(config or {}), "n_queries": a.queries}
+    w, h = (int(x) for x in a.video_size.lower().split("x"))
+    video = None if a.no_video else {"width": w, "height": h, "max_frames": a.video_frames}
+    import envs
+
+    try:  # check the options before a new session stores them
+        if a.task is not None:
+            envs.task_spec(a.task)
+        if a.budget is not None and a.budget < 1:
+            raise ValueError(f"--budget must be >= 1, got {a.budget}")
+        if config is not None:
+            PBMORL.config_class.coerce(config).validate()
+    except (ValueError, TypeError, KeyError) as err:
+        print(f"error: {err}", file=sys.stderr)
+        return 2
+    try:
+        exists = os.path.exists(os.path.join(a.session, "run.json"))
+        session = Session(a.session, {
+            "task": a.task, "budget": a.budget,
+            "seed": a.seed if a.seed is not None or exists else 0,
+            "config": config if config is not None or exists else {}})
+    except SessionMismatchError as err:
+        print(f"error: {err}", file=sys.stderr)
+        return 2
+    args = session.args
+    spec = envs.task_spec(args["task"])
+    n_queries = PBMORL.config_class.coerce(args["config"]).n_queries
+    note = (f"resuming session {session.root}: {len(session.answers)} recorded answers"
+            if session.resumed else f"new session {session.root}")
+    print(note, flush=True)
+
+    def run(dm) -> RunResult:
+        return PBMORL().run(args["task"], Budget(int(args["budget"])), int(args["seed"]),
+                            decision_maker=dm, config=args["config"], progress=not a.quiet)
+
+    result_path = session.path("result.json")
+    if a.console:
+        try:
+            result = run(LoggedDM(ConsoleDM(spec.objective_names), session))
+        except RunStoppedError as err:
+            print(f"{err}; rerun to resume", file=sys.stderr)
+            return 0
+        except ValueError as err:
+            print(f"error: {err}", file=sys.stderr)
+            return 2
+        result.save(result_path)
+        print(f"done: {len(result.ep_objectives)} EP policies; result in {result_path}")
+        return 0
+
+    info = {"task": args["task"], "objectives": list(spec.objective_names),
+            "units": objective_units(args["task"]), "n_queries": n_queries,
+            "budget": int(args["budget"]), "seed": int(args["seed"])}
+    state = SessionState(session, info)
+    port = a.port
+    if not port and os.path.exists(session.path("server.json")):
+        port = int(session.read_json("server.json").get("port", 0))
+    try:
+        server, url = start_server(state, port=port, token=session.token())
+    except OSError:  # the previous port is taken: any free one
+        if a.port:
+            raise
+        server, url = start_server(state, port=0, token=session.token())
+    session.write_json("server.json", {"url": url, "port": server.server_address[1],
+                                       "pid": os.getpid()}, mode=0o600)
+    print(f"open {url}", flush=True)
+    status = 0
+    try:
+        if os.path.exists(result_path) and os.path.exists(session.path("final", "final.json")):
+            result = RunResult.load(result_path)
+            state.update(final=session.read_json("final/final.json"))
+        else:
+            state.update(phase="catching_up" if session.answers else "training",
+                         catching_up=len(session.answers))
+            result = run(WebDM(session, state, top=a.top, video=video))
+            result.save(result_path)
+        state.update(phase="finished", queries_used=len(result.queries),
+                     env_steps=result.train_env_steps,
+                     message=f"done: {len(result.queries)} answers, "
+                             f"{len(result.ep_objectives)} EP policies; result.json saved")
+        print(f"done: result in {result_path}", flush=True)
+        if not a.exit_when_done:
+            while not state.stopped:
+                time.sleep(0.2)
+    except RunStoppedError as err:
+        print(f"{err}; rerun the same command to resume", flush=True)
+    except KeyboardInterrupt:
+        print("interrupted; rerun the same command to resume", flush=True)
+    except ValueError as err:  # a session's log that disagrees with the replay, a too small budget
+        print(f"error: {err}", file=sys.stderr)
+        status = 2
+    finally:
+        state.stop()
+        server.shutdown()
+        server.server_close()
+    return status
