@@ -22,7 +22,7 @@ from pbmorl.interface import RunResult
 from reproduce import paper as paper_mod
 from reproduce.budgets import BUDGETS, BudgetLevel, get_budget
 from reproduce.experiments import Experiment
-from reproduce.runner import RECORD_ROOT, RunSpec, run_grid
+from reproduce.runner import RECORD_ROOT, RecordStore, RunSpec, run_grid
 from reproduce.tables import score, sign_checks, summarise, to_latex, to_markdown
 
 __all__ = ["parse", "run_experiment", "table_main", "Context"]
@@ -33,14 +33,18 @@ class Context:
 
     def __init__(self, exp: Experiment, budget: BudgetLevel, seeds: list[int],
                  results: dict[RunSpec, RunResult], out: str, command: str,
-                 only: list[str] | None) -> None:
+                 only: list[str] | None, total: int | None = None) -> None:
         self.exp, self.budget, self.seeds, self.results = exp, budget, seeds, results
-        self.out, self.command, self.only = out, command, only
+        self.out, self.command, self.only, self.total = out, command, only, total
 
     def header(self) -> list[str]:
-        return [f"Command: `{self.command}`", "", f"Budget: {self.budget.summary()}. "
-                f"{self.budget.description}.", "", f"Seeds: {self.seeds}. Runs: "
-                f"{len(self.results)} records under `{RECORD_ROOT}/{self.budget.name}/`."]
+        lines = [f"Command: `{self.command}`", "", f"Budget: {self.budget.summary()}. "
+                 f"{self.budget.description}.", "", f"Seeds: {self.seeds}. Runs: "
+                 f"{len(self.results)} records under `{RECORD_ROOT}/{self.budget.name}/`."]
+        if self.total is not None and self.total > len(self.results):
+            lines += ["", f"**Partial**: {len(self.results)} of {self.total} runs of the grid are "
+                      "finished; rows without runs are missing and means cover the seeds done."]
+        return lines
 
 
 def parse(exp: Experiment, argv: Sequence[str] | None, what: str) -> argparse.Namespace:
@@ -64,6 +68,9 @@ def parse(exp: Experiment, argv: Sequence[str] | None, what: str) -> argparse.Na
     parser.add_argument("--runs", default=RECORD_ROOT, help="record folder (results/runs)")
     parser.add_argument("--out", default=None, help="output folder (results/<budget>)")
     parser.add_argument("--no-progress", action="store_true")
+    parser.add_argument("--no-run", action="store_true",
+                        help="run nothing: tabulate the finished records only (a partial grid's "
+                             "table, marked as such, written to <out>/partial/)")
     args = parser.parse_args(argv)
     if args.seeds is not None and args.seeds < 1:
         parser.error("--seeds must be >= 1")
@@ -86,12 +93,20 @@ def run_experiment(exp: Experiment, argv: Sequence[str] | None, what: str) -> Co
     words = list(sys.argv[1:] if argv is None else argv)
     command = " ".join(["python", "-m", f"reproduce.{exp.name}", *map(shlex.quote, words)])
     print(f"{exp.name}: {len(specs)} runs; {budget.summary()}", flush=True)
-    results = run_grid(specs, args.runs, executor=args.executor, workers=args.workers,
-                       address=args.address, progress=not args.no_progress)
+    if args.no_run:
+        store = RecordStore(args.runs)
+        results: list[RunResult | None] = [store.load(s, warn=False) for s in specs]
+    else:
+        results = run_grid(specs, args.runs, executor=args.executor, workers=args.workers,
+                           address=args.address, progress=not args.no_progress)
     done = {s: r for s, r in zip(specs, results, strict=True) if r is not None}
     out = args.out or os.path.join("results", budget.name)
+    if args.no_run:
+        out = os.path.join(out, "partial")
+        print(f"{exp.name}: {len(done)} of {len(specs)} runs finished; tabulating those",
+              flush=True)
     os.makedirs(out, exist_ok=True)
-    return Context(exp, budget, seeds, done, out, command, args.only)
+    return Context(exp, budget, seeds, done, out, command, args.only, len(specs))
 
 
 def write_table(ctx: Context) -> pd.DataFrame:

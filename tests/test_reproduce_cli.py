@@ -80,3 +80,27 @@ def test_a_grid_killed_midway_resumes_to_the_same_table(uninterrupted):
     pd.testing.assert_frame_equal(a, b)
     assert not glob.glob(str(runs / "**" / "*.lock"), recursive=True)
     assert not glob.glob(str(runs / "**" / ".*tmp*"), recursive=True)
+
+
+def test_no_run_tabulates_finished_records_only(uninterrupted, monkeypatch, tmp_path):
+    import reproduce.runner as runner
+
+    def no_new_runs(*_a, **_k):
+        raise AssertionError("--no-run ran something")
+    monkeypatch.setattr(runner, "execute", no_new_runs)
+    records = sorted(glob.glob(str(uninterrupted / "runs_a" / "smoke" / "*" / "*" / "*.json")))
+    runs = tmp_path / "runs"
+    for path in records[:2]:  # a partial grid: two of its four records
+        dst = runs / os.path.relpath(path, uninterrupted / "runs_a")
+        dst.parent.mkdir(parents=True, exist_ok=True)
+        dst.write_bytes(open(path, "rb").read())
+    args = [*ARGS, "--runs", str(runs), "--out", str(tmp_path / "out"), "--no-run"]
+    assert table7.main(args) == 0
+    md = (tmp_path / "out" / "partial" / "table7.md").read_text()
+    assert "**Partial**: 2 of 4 runs" in md
+    full = pd.read_csv(uninterrupted / "out_a" / "table7.csv")
+    part = pd.read_csv(tmp_path / "out" / "partial" / "table7.csv")
+    keys = ["task", "preferred_objective", "algorithm", "metric"]
+    merged = part.merge(full, on=keys, suffixes=("", "_full"))
+    assert len(part) and len(merged) == len(part)
+    assert (merged["mean"] == merged["mean_full"]).all()  # the finished runs score the same
