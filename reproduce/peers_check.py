@@ -31,6 +31,7 @@ from pbmorl.algorithm import PBMORL
 from pbmorl.decision import SimulatedDM, prefers_objective
 from pbmorl.interface import Budget, RunResult
 from pbmorl.metrics import eps_bar, eps_star
+from reproduce import registry
 
 __all__ = ["main"]
 
@@ -69,11 +70,9 @@ def main(argv: Sequence[str] | None = None) -> int:
                         help="a subset to run (default: all that apply to the task)")
     args = parser.parse_args(argv)
     spec = envs.task_spec(args.task)
-    applies = {"MOIA": spec.kind == "mmsd", "PD-MORL": spec.kind == "mujoco",
-               "RA": spec.kind == "mujoco", "PGMORL": spec.kind == "mujoco"}
     if args.algorithms is None:
-        args.algorithms = [a for a in ALGORITHMS if applies.get(a, True)]
-    wrong = [a for a in args.algorithms if not applies.get(a, True)]
+        args.algorithms = [a for a in ALGORITHMS if registry.applies(a, args.task)]
+    wrong = [a for a in args.algorithms if not registry.applies(a, args.task)]
     if wrong:
         parser.error(f"{', '.join(wrong)} do(es) not apply to {args.task}")
     pref = args.prefers - 1

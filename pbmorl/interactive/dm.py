@@ -20,6 +20,15 @@ from pbmorl.interactive.session import Session
 __all__ = ["WebDM", "LoggedDM"]
 
 
+def _next_query(dm: LoggedDM | WebDM, F1: np.ndarray, F2: np.ndarray
+                ) -> tuple[int, Answer | None]:
+    """Number the next query of ``dm`` and return it with its logged answer (None if new)."""
+    index = dm.n_queries
+    dm.n_queries += 1
+    logged = dm.session.logged(index, (F1, F2))
+    return index, None if logged is None else Answer(logged)
+
+
 class LoggedDM:
     """Any decision maker with the session's answer log in front: logged queries are answered
     from the log, new answers are appended (the console fallback uses it)."""
@@ -29,11 +38,9 @@ class LoggedDM:
         self.n_queries = 0
 
     def compare(self, F1: np.ndarray, F2: np.ndarray) -> Answer:
-        index = self.n_queries
-        self.n_queries += 1
-        logged = self.session.logged(index, (F1, F2))
+        index, logged = _next_query(self, F1, F2)
         if logged is not None:
-            return Answer(logged)
+            return logged
         if isinstance(getattr(self.inner, "n_queries", None), int):
             self.inner.n_queries = index  # the console numbers the query as the run does
         answer = Answer(int(self.inner.compare(F1, F2)))
@@ -111,11 +118,9 @@ class WebDM:
 
     # --- the protocol -----------------------------------------------------------------------
     def compare(self, F1: np.ndarray, F2: np.ndarray) -> Answer:
-        index = self.n_queries
-        self.n_queries += 1
-        logged = self.session.logged(index, (F1, F2))
+        index, logged = _next_query(self, F1, F2)
         if logged is not None:
-            return Answer(logged)
+            return logged
         ctx = self._ctx
         if ctx is None or ctx.pair is None or not (np.array_equal(ctx.pair[0], F1)
                                                    and np.array_equal(ctx.pair[1], F2)):
