@@ -113,7 +113,8 @@ class METAMORL:
                 for _ in range(cfg.inner_iterations):
                     step = meta.step()
                     rec.train_env_steps += step.train_env_steps
-                    rec.record(step.objectives, step.weights, it, step.eval_env_steps)
+                    rec.record(step.objectives, step.weights, it, step.eval_env_steps,
+                           measures=step.measures)
                     it += 1
                     bar.update(1)
                 adapted = _meta_state(meta)
@@ -130,7 +131,8 @@ class METAMORL:
             for _ in range(fine_iters):
                 step = fine.step()
                 rec.train_env_steps += step.train_env_steps
-                rec.record(step.objectives, step.weights, it, step.eval_env_steps)
+                rec.record(step.objectives, step.weights, it, step.eval_env_steps,
+                           measures=step.measures)
                 it += 1
                 bar.update(1)
             rec.extra["adapted_policy_objectives"] = step.objectives[0].tolist()

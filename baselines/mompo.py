@@ -175,7 +175,8 @@ class MOMPO:
                            disable=not progress, unit="it"):
                 step = trainer.step()
                 rec.train_env_steps += step.train_env_steps
-                rec.record(step.objectives, step.weights, it, step.eval_env_steps)
+                rec.record(step.objectives, step.weights, it, step.eval_env_steps,
+                           measures=step.measures)
         except STOPS as err:  # a clean stop keeps everything recorded so far
             raise rec.stopped(err) from err
         rec.extra["updates"] = rule.history

@@ -139,7 +139,8 @@ class MORAL:
                 seen = int(trainer.collector.episode_counts[0])
                 step = trainer.step()
                 rec.train_env_steps += step.train_env_steps
-                rec.record(step.objectives, step.weights, it, step.eval_env_steps)
+                rec.record(step.objectives, step.weights, it, step.eval_env_steps,
+                           measures=step.measures)
                 episodes = list(trainer.collector.episode_returns[0])
                 new = trainer.collector.returns_since(0, seen)
                 if new:  # the scale: the range of every training return seen so far

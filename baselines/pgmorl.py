@@ -231,7 +231,8 @@ class PGMORL:
             for _ in range(n):
                 step = trainer.step()
                 rec.train_env_steps += step.train_env_steps
-                rec.record(step.objectives, step.weights, it, step.eval_env_steps)
+                rec.record(step.objectives, step.weights, it, step.eval_env_steps,
+                           measures=step.measures)
                 it += 1
                 bar.update(1)
                 bar.set_postfix(env_steps=rec.train_env_steps, ep=len(rec.archive))

@@ -72,6 +72,7 @@ class RA:
             except STOPS as err:  # a clean stop keeps everything recorded so far
                 raise rec.stopped(err) from err
             rec.train_env_steps += step.train_env_steps
-            rec.record(step.objectives, step.weights, it, step.eval_env_steps)
+            rec.record(step.objectives, step.weights, it, step.eval_env_steps,
+                           measures=step.measures)
             bar.set_postfix(env_steps=rec.train_env_steps, ep=len(rec.archive))
         return rec.result()

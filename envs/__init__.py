@@ -1,4 +1,4 @@
-"""Benchmark environments of the suite: the seven PGMORL MuJoCo tasks and MMSD.
+"""Benchmark environments of the suite: the seven PGMORL MuJoCo tasks, MMSD and the Unitree Go2.
 
 ``import envs`` registers the gymnasium ids (``gymnasium.make("MO-Hopper-v2")``) and offers
 :func:`make_batched` for the batched training simulator. Conventions (MO-Gymnasium's): ``step``
@@ -12,9 +12,12 @@ from typing import Any
 import gymnasium
 
 from envs.batched import BatchedEnv, BatchedMujocoEnv, BatchStep, EpisodeStats
+from envs.go2 import Go2Env
+from envs.go2_batched import BatchedGo2Env
 from envs.mmsd import BatchedMMSDEnv, MMSDConfig, MMSDEnv
 from envs.mujoco_env import MOMujocoEnv
 from envs.registry import (
+    GO2_TASK_IDS,
     MMSD_TASK_IDS,
     MUJOCO_TASK_IDS,
     TASKS,
@@ -24,7 +27,8 @@ from envs.registry import (
 )
 
 __all__ = [
-    "BatchStep", "BatchedEnv", "BatchedMMSDEnv", "BatchedMujocoEnv", "EpisodeStats",
+    "BatchStep", "BatchedEnv", "BatchedGo2Env", "BatchedMMSDEnv", "BatchedMujocoEnv",
+    "EpisodeStats", "GO2_TASK_IDS", "Go2Env",
     "MMSDConfig", "MMSDEnv", "MMSD_TASK_IDS", "MOMujocoEnv", "MUJOCO_TASK_IDS", "TASKS",
     "TaskSpec", "UnknownTaskError", "make_batched", "task_spec",
 ]
@@ -37,24 +41,31 @@ def make_batched(task_id: str, num_envs: int, seed: int = 0, **options: Any) -> 
         task_id: any id of ``envs.TASKS``.
         num_envs: B ≥ 1.
         seed: copy i is seeded with ``seed + i``.
-        **options: MuJoCo: ``nthread``; MMSD: ``preset`` and :class:`MMSDConfig` fields.
+        **options: MuJoCo: ``nthread``; MMSD: ``preset`` and :class:`MMSDConfig` fields; Go2:
+            ``nthread``, ``menagerie_root``, ``reward``, ``reward_weights``
+            (:class:`BatchedGo2Env`).
     """
     spec = task_spec(task_id)
     if spec.kind == "mujoco":
         return BatchedMujocoEnv(task_id, num_envs, seed=seed, **options)
+    if spec.kind == "go2":
+        return BatchedGo2Env(task_id, num_envs, seed=seed, **options)
     return BatchedMMSDEnv(task_id, num_envs, seed=seed, **options)
+
+
+_ENTRY = {"mujoco": "envs.mujoco_env:MOMujocoEnv", "mmsd": "envs.mmsd:MMSDEnv",
+          "go2": "envs.go2:Go2Env"}
 
 
 def _register() -> None:
     for task_id, spec in TASKS.items():
         if task_id in gymnasium.registry:
             continue
-        entry = "envs.mujoco_env:MOMujocoEnv" if spec.kind == "mujoco" else "envs.mmsd:MMSDEnv"
         gymnasium.register(
             id=task_id,
-            entry_point=entry,
+            entry_point=_ENTRY[spec.kind],
             # MMSD ends its episodes itself (terminated at t = T, T configurable)
-            max_episode_steps=spec.horizon if spec.kind == "mujoco" else None,
+            max_episode_steps=None if spec.kind == "mmsd" else spec.horizon,
             kwargs={"task_id": task_id},
             # the reward is a vector (MO-Gymnasium's convention), which the checker flags
             disable_env_checker=True,

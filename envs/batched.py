@@ -16,7 +16,7 @@ from __future__ import annotations
 import os
 from abc import ABC, abstractmethod
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import mujoco
 import mujoco.batch
@@ -71,6 +71,8 @@ class BatchStep:
         final_obs: (B, obs_dim) the observation reached by this step before any auto-reset
             (equal to ``obs`` where the episode goes on); PPO bootstraps truncations from it.
         episodes: statistics of the episodes that ended.
+        measures: per-step quantities a task reports besides its objectives, name → (B,)
+            (the Go2's speed and torque; empty for the other tasks).
     """
 
     obs: np.ndarray
@@ -79,6 +81,7 @@ class BatchStep:
     truncated: np.ndarray
     final_obs: np.ndarray
     episodes: EpisodeStats
+    measures: dict[str, np.ndarray] = field(default_factory=dict)
 
     @property
     def done(self) -> np.ndarray:
@@ -101,9 +104,12 @@ class BatchedEnv(ABC):
         self.obs_dim = spec.obs_dim  # a configurable task may change these two
         # TimeLimit truncation (MuJoCo); None where the task terminates its episodes itself
         self.time_limit: int | None = spec.horizon if spec.kind == "mujoco" else None
+        self.n_obj = spec.n_obj  # a training reward may change it (the Go2's scalar rewards)
+        # per-step measures of the last step, name → (B,); filled by tasks that have them
+        self.measures: dict[str, np.ndarray] = {}
         self.action_low = np.full(spec.act_dim, -np.inf)
         self.action_high = np.full(spec.act_dim, np.inf)
-        self._returns = np.zeros((self.num_envs, spec.n_obj))
+        self._returns = np.zeros((self.num_envs, self.n_obj))
         self._lengths = np.zeros(self.num_envs, dtype=np.int64)
         self._seed = int(seed)
         self._rngs: list[np.random.Generator] = []
@@ -125,10 +131,6 @@ class BatchedEnv(ABC):
     @property
     def act_dim(self) -> int:
         return self.spec.act_dim
-
-    @property
-    def n_obj(self) -> int:
-        return self.spec.n_obj
 
     def reset(self, seed: int | None = None, *, seeds: Sequence[int] | None = None) -> np.ndarray:
         """Reset every copy; with ``seed``, copy i is re-seeded with ``seed + i``; with ``seeds``,
@@ -185,7 +187,8 @@ class BatchedEnv(ABC):
             self._returns[ids] = 0.0
             self._lengths[ids] = 0
         self._obs = obs
-        return BatchStep(obs, obj, terminated, truncated, final_obs, episodes)
+        measures = {k: v.copy() for k, v in self.measures.items()}
+        return BatchStep(obs, obj, terminated, truncated, final_obs, episodes, measures)
 
     def close(self) -> None:  # noqa: B027  (optional hook; nothing to release by default)
         """Release resources (threads); the env cannot be stepped afterwards."""

@@ -1,7 +1,8 @@
 """Task ids → task specifications: the one table every other part of the suite reads.
 
 Sources: ``shared/spec/tasks.md`` §2 and §5 (the seven PGMORL MuJoCo tasks, commit 71fd9ac of
-mit-gfx/PGMORL) and ``shared/spec/mmsd.md`` §5–§7 (the two MMSD presets).
+mit-gfx/PGMORL), ``shared/spec/mmsd.md`` §5–§7 (the two MMSD presets) and ``shared/spec/go2.md``
+§4–§5 (the two Unitree Go2 tasks).
 """
 
 from __future__ import annotations
@@ -16,6 +17,7 @@ __all__ = [
     "TASKS",
     "MUJOCO_TASK_IDS",
     "MMSD_TASK_IDS",
+    "GO2_TASK_IDS",
     "task_spec",
 ]
 
@@ -30,7 +32,8 @@ class TaskSpec:
 
     Attributes:
         task_id: gymnasium id, e.g. ``"MO-Hopper-v2"``.
-        kind: ``"mujoco"`` or ``"mmsd"``.
+        kind: ``"mujoco"`` (PGMORL tasks), ``"mmsd"`` or ``"go2"`` (the Unitree Go2, also MuJoCo
+            physics, with its own batched simulator).
         obs_dim: observation size.
         act_dim: action size.
         objective_names: one short name per objective (m = len).
@@ -38,14 +41,14 @@ class TaskSpec:
         frame_skip: MuJoCo substeps per env step (None for MMSD).
         timestep: MuJoCo timestep in seconds (None for MMSD).
         golden: value of the golden hyperplane f_i = g_i per objective (App. C.5), or None
-            where the paper's ε cannot be reconstructed (mmsd-ref).
+            where the paper's ε is not defined (mmsd-ref; the Go2, scored by speed and torque).
         eps_scale: ε_i = |g_i − f_i| / eps_scale (1000 for MuJoCo, tasks.md §5; 1 for MMSD).
         reward_low / reward_high: per-step bounds of each objective (±inf where unbounded);
             MuJoCo bounds assume clipped actions (tasks.md §5).
     """
 
     task_id: str
-    kind: Literal["mujoco", "mmsd"]
+    kind: Literal["mujoco", "mmsd", "go2"]
     obs_dim: int
     act_dim: int
     objective_names: tuple[str, ...]
@@ -112,11 +115,26 @@ TASKS: dict[str, TaskSpec] = {
             timestep=None, golden=None, eps_scale=1.0,
             reward_low=(0.0, 0.0, -_INF), reward_high=(_INF, _INF, 1.0),
         ),
+        # Go2 (go2.md §4–§5): 48-dim obs, 12 joint targets, 1000 steps of 4 × 0.005 s (20 s)
+        TaskSpec(
+            task_id="Go2-v0", kind="go2", obs_dim=48, act_dim=12,
+            objective_names=("speed", "energy"), horizon=1000, frame_skip=4, timestep=0.005,
+            golden=None, eps_scale=1.0,
+            # r_v = (v_x + 1)dt is unbounded; r_e = (5 − C_τΣτ²)dt ≤ 5·0.02
+            reward_low=(-_INF, -_INF), reward_high=(_INF, 0.1),
+        ),
+        TaskSpec(
+            task_id="Go2-5obj-v0", kind="go2", obs_dim=48, act_dim=12,
+            objective_names=("speed", "energy", "vertical", "angular", "smooth"), horizon=1000,
+            frame_skip=4, timestep=0.005, golden=None, eps_scale=1.0,
+            reward_low=(-_INF,) * 5, reward_high=(_INF, 0.1, 0.1, 0.1, 0.1),
+        ),
     )
 }
 
 MUJOCO_TASK_IDS: tuple[str, ...] = tuple(k for k, s in TASKS.items() if s.kind == "mujoco")
 MMSD_TASK_IDS: tuple[str, ...] = tuple(k for k, s in TASKS.items() if s.kind == "mmsd")
+GO2_TASK_IDS: tuple[str, ...] = tuple(k for k, s in TASKS.items() if s.kind == "go2")
 
 
 def task_spec(task_id: str) -> TaskSpec:

@@ -43,7 +43,7 @@ from pbmorl.weights import das_dennis
 __all__ = ["PBMORL", "PBMORLConfig", "query_schedule"]
 
 # Table 4: seeding steps over total steps, per environment family
-_SEEDING_SHARE = {"mujoco": 0.05, "mmsd": 0.01}
+_SEEDING_SHARE = {"mujoco": 0.05, "mmsd": 0.01, "go2": 0.05}  # Go2: not given; MuJoCo's
 
 
 @dataclass(frozen=True)
@@ -206,14 +206,21 @@ class PBMORL:
         seen_hi = np.full(spec.n_obj, -np.inf)
         with_context = wants_context(decision_maker)
         snapshots: dict[tuple[float, ...], dict] = {}  # policy of each EP / current vector
+        measured: dict[tuple[float, ...], dict] = {}  # evaluation measures of the same vectors
 
         def train(offer: bool) -> None:
-            nonlocal it, F_now, seen_lo, seen_hi, snapshots
+            nonlocal it, F_now, seen_lo, seen_hi, snapshots, measured
             step = trainer.step()
             rec.train_env_steps += step.train_env_steps
             rec.record(step.objectives, step.weights, it, step.eval_env_steps, offer=offer,
-                       tags=[{"policy": int(p)} for p in lineage])
+                       tags=[{"policy": int(p)} for p in lineage], measures=step.measures)
             F_now = step.objectives
+            if step.measures:  # the measures of every vector a query may show (Go2)
+                live = {tuple(float(x) for x in F) for F in rec.archive.objectives}
+                measured = {k: v for k, v in measured.items() if k in live}
+                for k in range(trainer.K):
+                    measured[tuple(float(x) for x in F_now[k])] = {
+                        name: float(v[k]) for name, v in step.measures.items()}
             if with_context:  # keep the snapshot of every policy a query or the EP may show
                 live = {tuple(float(x) for x in F) for F in rec.archive.objectives}
                 snapshots = {k: v for k, v in snapshots.items() if k in live}
@@ -250,7 +257,7 @@ class PBMORL:
                     if with_context:
                         decision_maker.receive_context(self._context(
                             task_id, trainer, rec, model if fitted else None, snapshots,
-                            (cand_F[i], cand_F[j]), cfg.n_queries))
+                            (cand_F[i], cand_F[j]), cfg.n_queries, measured))
                     answer = ask(decision_maker, cand_F[i], cand_F[j])
                     data.add(cand_F[i], cand_F[j], int(answer), cand_id[i], cand_id[j])
                     rec.queries.append({"round": r, "env_steps": rec.train_env_steps,
@@ -277,7 +284,7 @@ class PBMORL:
             if with_context:
                 decision_maker.receive_context(self._context(
                     task_id, trainer, rec, model if fitted else None, snapshots, None,
-                    cfg.n_queries))
+                    cfg.n_queries, measured))
         except STOPS as err:  # a clean stop keeps everything recorded so far
             raise rec.stopped(err) from err
         finally:
@@ -287,7 +294,8 @@ class PBMORL:
     @staticmethod
     def _context(task_id: str, trainer: MOPPO, rec: RunRecorder, model: Any,
                  snapshots: dict[tuple[float, ...], dict],
-                 pair: tuple[np.ndarray, np.ndarray] | None, n_queries: int) -> QueryContext:
+                 pair: tuple[np.ndarray, np.ndarray] | None, n_queries: int,
+                 measured: dict[tuple[float, ...], dict] | None = None) -> QueryContext:
         """The query's context (read-only: the model is copied before it predicts)."""
         ep = rec.archive.objectives.copy()
         mean = var = None
@@ -301,6 +309,7 @@ class PBMORL:
             query_index=len(rec.queries), n_queries=n_queries,
             env_steps=rec.train_env_steps, ep=ep, ep_mean=mean, ep_var=var,
             snapshots={k: snapshots[k] for k in keys if k in snapshots},
+            measures={k: dict(measured[k]) for k in keys if measured and k in measured},
             obs_clip=float(trainer.cfg.obs_clip), norm_eps=float(trainer.cfg.norm_eps))
 
     @staticmethod

@@ -59,6 +59,9 @@ class QueryContext:
         snapshots: ``MOPPO.snapshot`` of the policy behind each vector of ``pair`` and ``ep``,
             keyed by the vector as a tuple of floats.
         obs_clip, norm_eps: the observation normaliser's settings (to run a snapshot).
+        measures: the evaluation measures (the Go2's speed, torque, survived) of the policy
+            behind each vector of ``pair`` and ``ep``, keyed like ``snapshots``; empty for tasks
+            without measures.
     """
 
     task_id: str
@@ -72,6 +75,7 @@ class QueryContext:
     snapshots: dict[tuple[float, ...], dict[str, Any]] = field(default_factory=dict)
     obs_clip: float = 10.0
     norm_eps: float = 1e-8
+    measures: dict[tuple[float, ...], dict[str, float]] = field(default_factory=dict)
 
     def snapshot(self, F: np.ndarray) -> dict[str, Any] | None:
         """The snapshot of the policy with objective vector F, if known."""

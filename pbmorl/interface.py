@@ -53,6 +53,8 @@ class EvaluatedPoint:
         objectives: F(π), (m,). weight: the weight it trained on, (m,).
         env_steps: training env steps of the run when it was evaluated.
         iteration: the run's iteration. slot: the population slot.
+        measures: the task's evaluation measures of this policy (the Go2's ``speed`` in m/s,
+            ``torque`` in N·m, ``survived``; :mod:`pbmorl.moppo.evaluate`), None elsewhere.
     """
 
     objectives: tuple[float, ...]
@@ -60,6 +62,13 @@ class EvaluatedPoint:
     env_steps: int
     iteration: int
     slot: int
+    measures: dict[str, float] | None = None
+
+    def to_dict(self) -> dict[str, Any]:
+        d = asdict(self)
+        if self.measures is None:  # records of tasks without measures keep their old form
+            del d["measures"]
+        return d
 
 
 @dataclass
@@ -102,7 +111,7 @@ class RunResult:
             "budget": asdict(self.budget), "config": self.config,
             "ep_objectives": np.asarray(self.ep_objectives, dtype=float).tolist(),
             "ep_weights": np.asarray(self.ep_weights, dtype=float).tolist(),
-            "points": [asdict(p) for p in self.points], "queries": self.queries,
+            "points": [p.to_dict() for p in self.points], "queries": self.queries,
             "train_env_steps": self.train_env_steps, "eval_env_steps": self.eval_env_steps,
             "wall_time_s": self.wall_time_s, "status": self.status, "message": self.message,
             "extra": self.extra,
@@ -123,7 +132,8 @@ class RunResult:
             budget=Budget(**d["budget"]), config=d["config"],
             ep_objectives=arr(d["ep_objectives"]), ep_weights=arr(d["ep_weights"]),
             points=[EvaluatedPoint(tuple(p["objectives"]), tuple(p["weight"]),
-                                   int(p["env_steps"]), int(p["iteration"]), int(p["slot"]))
+                                   int(p["env_steps"]), int(p["iteration"]), int(p["slot"]),
+                                   p.get("measures"))
                     for p in d["points"]],
             queries=list(d["queries"]), train_env_steps=int(d["train_env_steps"]),
             eval_env_steps=int(d["eval_env_steps"]), wall_time_s=float(d["wall_time_s"]),

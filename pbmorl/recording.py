@@ -42,14 +42,23 @@ class RunRecorder:
 
     def record(self, objectives: np.ndarray, weights: np.ndarray, iteration: int,
                eval_env_steps: int, offer: bool = True,
-               tags: list[dict] | None = None) -> None:
+               tags: list[dict] | None = None,
+               measures: dict[str, np.ndarray] | None = None) -> None:
         """Record an evaluation of K slots, (K, m) objectives and weights, after training;
-        ``offer`` the points to the EP too (PBMORL's EP ignores its seeding phase)."""
+        ``offer`` the points to the EP too (PBMORL's EP ignores its seeding phase).
+        ``measures`` (name → (K,), the evaluator's) are kept with each point and EP member."""
         self.eval_env_steps += int(eval_env_steps)
+        per_slot: list[dict[str, float] | None] = [None] * len(objectives)
+        if measures:
+            per_slot = [{name: float(v[k]) for name, v in measures.items()}
+                        for k in range(len(objectives))]
         for k, (f, w) in enumerate(zip(objectives, weights, strict=True)):
             self.points.append(EvaluatedPoint(tuple(map(float, f)), tuple(map(float, w)),
-                                              self.train_env_steps, iteration, k))
+                                              self.train_env_steps, iteration, k, per_slot[k]))
         if offer:
+            if measures:
+                base = tags if tags is not None else [{} for _ in range(len(objectives))]
+                tags = [{**t, "measures": ms} for t, ms in zip(base, per_slot, strict=True)]
             self.archive.offer(objectives, weights, tags)
 
     def stopped(self, err: BaseException) -> RunStoppedError:
@@ -59,12 +68,23 @@ class RunRecorder:
         msg = str(err) or type(err).__name__
         return RunStoppedError(f"stopped: {msg}", self.result("interrupted", msg))
 
+    def measures_of(self, F: np.ndarray) -> dict[str, float] | None:
+        """The measures of the EP member with objective vector F (None if unknown)."""
+        key = tuple(float(x) for x in np.asarray(F))
+        for f, tag in zip(self.archive.objectives, self.archive.tags, strict=True):
+            if tuple(float(x) for x in f) == key:
+                return tag.get("measures")
+        return None
+
     def result(self, status: str = "ok", message: str = "") -> RunResult:
+        extra = dict(self.extra)
+        if any("measures" in t for t in self.archive.tags):  # the EP's, in EP order
+            extra["ep_measures"] = [t.get("measures") for t in self.archive.tags]
         return RunResult(
             algorithm=self.algorithm, task_id=self.task_id, seed=self.seed, budget=self.budget,
             config=self.config, ep_objectives=self.archive.objectives.copy(),
             ep_weights=self.archive.weights.copy(), points=list(self.points),
             queries=list(self.queries), train_env_steps=self.train_env_steps,
             eval_env_steps=self.eval_env_steps, wall_time_s=time.perf_counter() - self._t0,
-            status=status, message=message, extra=dict(self.extra),
+            status=status, message=message, extra=extra,
         )

@@ -11,6 +11,10 @@ count and random controls, and their ratio. So that both sides simulate the same
 rollouts start from the reset state and last the mean episode length the batched run saw.
 Gymnasium's single-env ``step()`` on the same task is reported for scale. One JSON line per task
 on stdout; ``--output`` also writes them to a file.
+
+The Go2's actions are joint-target offsets (q* = q_default + 0.25a, PD servos in MuJoCo), so both
+sides draw a ~ U(−1, 1) per joint, held for the 4 substeps of an env step, from the legged_gym
+reset pose; every other task draws its controls uniformly over the control range.
 """
 
 from __future__ import annotations
@@ -29,6 +33,8 @@ import numpy as np
 from mujoco import rollout
 
 import envs
+from envs.go2 import ACTION_SCALE, INIT_Z
+from envs.go2_model import DEFAULT_Q, actuator_order, build_go2
 from envs.mujoco_models import build_model
 
 __all__ = ["bench_envs", "main"]
@@ -48,14 +54,17 @@ def _batched_rate(
     task: str, num_envs: int, steps: int, threads: int, repeats: int
 ) -> tuple[float, int]:
     """(env steps/s, mean episode length in steps, or ``steps`` if no episode ended)."""
-    options = {"nthread": threads} if envs.task_spec(task).kind == "mujoco" else {}
+    kind = envs.task_spec(task).kind
+    options = {"nthread": threads} if kind in ("mujoco", "go2") else {}
     env = envs.make_batched(task, num_envs, seed=0, **options)
     env.reset()
     rng = np.random.default_rng(0)
     # the same control distribution as the physics limit: uniform over the bounds
-    # (unbounded actions, MMSD-ref's, drawn from [-1, 1])
+    # (unbounded actions, MMSD-ref's, drawn from [-1, 1]; the Go2's from [-1, 1], module doc)
     low = np.where(np.isfinite(env.action_low), env.action_low, -1.0)
     high = np.where(np.isfinite(env.action_high), env.action_high, 1.0)
+    if kind == "go2":
+        low, high = -np.ones(env.act_dim), np.ones(env.act_dim)
     actions = rng.uniform(low, high, size=(steps, num_envs, env.act_dim))
     for t in range(min(10, steps)):  # warm-up
         env.step(actions[t])
@@ -80,18 +89,30 @@ def _physics_limit(
     """
     spec = envs.task_spec(task)
     assert spec.frame_skip is not None
-    model = build_model(task)
+    go2 = spec.kind == "go2"
+    model = build_go2() if go2 else build_model(task)
     data = mujoco.MjData(model)
+    if go2:  # the legged_gym reset pose (module docstring)
+        data.qpos[:7] = [0.0, 0.0, INIT_Z, 1.0, 0.0, 0.0, 0.0]
+        data.qpos[7:] = DEFAULT_Q
     mujoco.mj_forward(model, data)
     full = mujoco.mjtState.mjSTATE_FULLPHYSICS
     state = np.empty(mujoco.mj_stateSize(model, full))
     mujoco.mj_getState(model, data, state, full)
     initial = np.tile(state, (num_envs, 1))
     rng = np.random.default_rng(0)
-    low, high = model.actuator_ctrlrange.T
     episode = max(1, min(episode, steps))
     calls = -(-steps // episode)
-    control = rng.uniform(low, high, size=(calls, num_envs, episode * spec.frame_skip, model.nu))
+    fs = spec.frame_skip
+    if go2:  # one target per env step, held for its substeps
+        u = rng.uniform(-1.0, 1.0, size=(calls, num_envs, episode, 1, model.nu))
+        targets = DEFAULT_Q + ACTION_SCALE * u
+        control = np.empty_like(targets)
+        control[..., actuator_order(model)] = targets
+        control = np.repeat(control, fs, axis=3).reshape(calls, num_envs, episode * fs, model.nu)
+    else:
+        low, high = model.actuator_ctrlrange.T
+        control = rng.uniform(low, high, size=(calls, num_envs, episode * fs, model.nu))
     datas = [mujoco.MjData(model) for _ in range(threads)]
     with rollout.Rollout(nthread=threads if threads > 1 else 0) as pool:
         pool.rollout(model, datas, initial, control[0, :, :10])  # warm-up, threads started
@@ -108,7 +129,7 @@ def _gymnasium_rate(task: str, steps: int, repeats: int) -> float:
     env = gymnasium.make(task)
     env.reset(seed=0)
     rng = np.random.default_rng(0)
-    actions = rng.uniform(-1, 1, size=(steps, env.action_space.shape[0])).astype(np.float32)
+    actions = rng.uniform(-1, 1, size=(steps, env.action_space.shape[0]))
 
     def run() -> None:
         for t in range(steps):
@@ -139,7 +160,7 @@ def bench_envs(
             "gymnasium_single_ratio": None,
             "mean_episode_steps": episode,
         }
-        if spec.kind == "mujoco":
+        if spec.kind in ("mujoco", "go2"):
             limit = _physics_limit(task, num_envs, steps, threads, repeats, episode)
             rec.update(
                 physics_limit_steps_per_s=round(limit, 1),

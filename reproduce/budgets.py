@@ -10,6 +10,13 @@
 - ``smoke``: what CI runs, the whole of Table 6 in minutes: a few MOPPO iterations of tiny
   batches, 2 queries, 1 seed. Its numbers check the pipeline, not the method.
 
+The Go2 (Tables 1, 5, 13–15; columns ``go2`` and ``go2_5obj``) has no budget in the paper. Ours:
+``paper`` 8×10^6 env steps (MuJoCo's) with the Go2's MOPPO defaults (8 copies × 1024 steps per
+task, 5 test runs per evaluation); ``small`` 1×10^6 for Go2-v0 and 2×10^6 for the 15 policies of
+Go2-5obj-v0, 1 seed, 8 × 512-step rollouts and 2 test runs per evaluation (what one machine
+finishes in an afternoon; far below what a quadruped needs to learn a gait); ``smoke`` a few
+tiny iterations with 1 test run.
+
 Everything else (seeding share, subtask counts, algorithm hyperparameters) is the algorithms'
 defaults. The budget counts training env steps of all policies together (method.md, "Budget");
 evaluation steps are counted separately and not charged.
@@ -26,10 +33,13 @@ __all__ = ["BudgetLevel", "BUDGETS", "get_budget", "setting_of"]
 
 
 def setting_of(task_id: str) -> str:
-    """Table 4's column of a task: ``"mujoco2"``, ``"mujoco3"`` or ``"mmsd"``."""
+    """Table 4's column of a task: ``"mujoco2"``, ``"mujoco3"``, ``"mmsd"``, or ours for the Go2,
+    ``"go2"`` and ``"go2_5obj"``."""
     spec = envs.task_spec(task_id)
     if spec.kind == "mmsd":
         return "mmsd"
+    if spec.kind == "go2":
+        return "go2" if spec.n_obj == 2 else "go2_5obj"
     return f"mujoco{spec.n_obj}"
 
 
@@ -73,25 +83,34 @@ _SMOKE_MUJOCO = {"num_envs": 2, "num_steps": 64, "num_minibatches": 4, "update_e
                  "torch_threads": 1}
 _SMOKE_MMSD = {"num_steps": 128, "num_minibatches": 4, "update_epochs": 1, "torch_threads": 1}
 _ONE_THREAD = {"torch_threads": 1}  # runs are reproducible per thread count: fix it
+_SMOKE_GO2 = {"num_envs": 2, "num_steps": 64, "num_minibatches": 4, "update_epochs": 1,
+              "eval_episodes": 1, "torch_threads": 1}
+_SMALL_GO2 = {"num_steps": 512, "eval_episodes": 2, "torch_threads": 1}
 
 BUDGETS: dict[str, BudgetLevel] = {
     "smoke": BudgetLevel(
-        "smoke", {"mujoco2": 3_000, "mujoco3": 8_100, "mmsd": 8_100}, n_queries=2, seeds=1,
-        moppo={"mujoco2": _SMOKE_MUJOCO, "mujoco3": _SMOKE_MUJOCO, "mmsd": _SMOKE_MMSD},
+        "smoke", {"mujoco2": 3_000, "mujoco3": 8_100, "mmsd": 8_100, "go2": 4_608,
+                  "go2_5obj": 7_680}, n_queries=2, seeds=1,
+        moppo={"mujoco2": _SMOKE_MUJOCO, "mujoco3": _SMOKE_MUJOCO, "mmsd": _SMOKE_MMSD,
+               "go2": _SMOKE_GO2, "go2_5obj": _SMOKE_GO2},
         overrides={"MORAL": {"n_samples": 200, "warmup": 50},
                    "MOIA": {"n_archive": 20, "n_active": 4, "n_clones": 8},
                    "PD-MORL": {"batch_size": 64, "hidden": 64, "learning_starts": 300,
                                "prerun_share": 0.5, "eval_every": 10**9}},
         description="CI: checks the pipeline end to end, not the method"),
     "small": BudgetLevel(
-        "small", {"mujoco2": 500_000, "mujoco3": 500_000, "mmsd": 200_000}, n_queries=40,
+        "small", {"mujoco2": 500_000, "mujoco3": 500_000, "mmsd": 200_000, "go2": 1_000_000,
+                  "go2_5obj": 2_000_000}, n_queries=40,
         seeds=3, moppo={"mujoco2": {"num_steps": 512, **_ONE_THREAD},
-                        "mujoco3": {"num_steps": 512, **_ONE_THREAD}, "mmsd": _ONE_THREAD},
+                        "mujoco3": {"num_steps": 512, **_ONE_THREAD}, "mmsd": _ONE_THREAD,
+                        "go2": _SMALL_GO2, "go2_5obj": _SMALL_GO2},
         description="one 2-core machine, a few hours per table"),
     "paper": BudgetLevel(
-        "paper", {"mujoco2": 8_000_000, "mujoco3": 8_000_000, "mmsd": 4_000_000},
+        "paper", {"mujoco2": 8_000_000, "mujoco3": 8_000_000, "mmsd": 4_000_000,
+                  "go2": 8_000_000, "go2_5obj": 8_000_000},
         n_queries=40, seeds=10,
-        moppo={"mujoco2": _ONE_THREAD, "mujoco3": _ONE_THREAD, "mmsd": _ONE_THREAD},
+        moppo={"mujoco2": _ONE_THREAD, "mujoco3": _ONE_THREAD, "mmsd": _ONE_THREAD,
+               "go2": _ONE_THREAD, "go2_5obj": _ONE_THREAD},
         description="the paper's Table 4, for a cluster"),
 }
 

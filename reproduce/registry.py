@@ -4,14 +4,15 @@ Names are spelt as the paper's tables print them. Which algorithm applies to whi
 the paper's tables (``../shared/paper/tables``): PGMORL and RA appear on the MuJoCo tasks only and
 MOIA on MMSD only (Table 7); PD-MORL on MuJoCo only (Table 8); the others on every task
 (Table 6). The task *kind* (``envs.task_spec(t).kind``) decides, so the mmsd-ref variant counts as
-MMSD.
+MMSD. On the Go2 the paper runs PBMORL and scalarised PPO (Table 1), and PGMORL (Fig. 2C).
 
 A preference is ``"f1"``, ``"f2"`` or ``"f3"``: a simulated DM preferring that objective
 (:func:`pbmorl.decision.prefers_objective`); or ``"fz1"``..``"fz3"``: the fuzzy DM of App. D.5,
 the linear utility 0.7·f_i + 0.3 shared equally by the other objectives
 (:func:`pbmorl.decision.fuzzy_preference`; 0.7/0.3 is the paper's example). A-posteriori
 methods ignore the DM; for them a grid may use :data:`NO_PREFERENCE` (``"none"``) to run once
-and score the output set per preference.
+and score the output set per preference. On the Go2 a preference is one of §4.1's profiles,
+``"stationary"``, ``"moderate"`` or ``"high"`` (:mod:`pbmorl.go2_profiles`).
 """
 
 from __future__ import annotations
@@ -27,8 +28,10 @@ from baselines.morl_adaptation import MORLAdaptation
 from baselines.pdmorl import PDMORL
 from baselines.pgmorl import PGMORL
 from baselines.ra import RA
+from baselines.scalarized_ppo import ScalarizedPPO
 from pbmorl.algorithm import PBMORL
 from pbmorl.decision import SimulatedDM, fuzzy_preference, prefers_objective
+from pbmorl.go2_profiles import GO2_PROFILES, Go2ProfileDM
 
 __all__ = ["ALGORITHMS", "TASK_KINDS", "A_POSTERIORI", "NO_PREFERENCE", "algorithm_class",
            "applies", "tasks_for", "decision_maker", "check_run"]
@@ -44,23 +47,26 @@ ALGORITHMS: dict[str, type] = {
     "META-MORL": METAMORL,
     "MORL-Adaptation": MORLAdaptation,
     "PD-MORL": PDMORL,
+    "Scalarized-PPO": ScalarizedPPO,
 }
 
 # name -> task kinds it applies to (None: every task); from the paper's tables, see the docstring
+_TABLE6 = frozenset({"mujoco", "mmsd"})
 TASK_KINDS: dict[str, frozenset[str] | None] = {
     "PBMORL": None,
-    "MORAL": None,
-    "MOMPO": None,
-    "META-MORL": None,
-    "MORL-Adaptation": None,
+    "MORAL": _TABLE6,
+    "MOMPO": _TABLE6,
+    "META-MORL": _TABLE6,
+    "MORL-Adaptation": _TABLE6,
     "RA": frozenset({"mujoco"}),
-    "PGMORL": frozenset({"mujoco"}),
+    "PGMORL": frozenset({"mujoco", "go2"}),
     "PD-MORL": frozenset({"mujoco"}),
     "MOIA": frozenset({"mmsd"}),
+    "Scalarized-PPO": frozenset({"go2"}),
 }
 
 # methods whose output set does not depend on the decision maker
-A_POSTERIORI: frozenset[str] = frozenset({"RA", "PGMORL", "MOIA", "PD-MORL"})
+A_POSTERIORI: frozenset[str] = frozenset({"RA", "PGMORL", "MOIA", "PD-MORL", "Scalarized-PPO"})
 NO_PREFERENCE = "none"
 FUZZY_MAIN, FUZZY_OTHERS = 0.7, 0.3  # App. D.5's fuzzy preference
 
@@ -90,17 +96,28 @@ def tasks_for(algorithm: str) -> list[str]:
     return [t for t in envs.TASKS if applies(algorithm, t)]
 
 
-def decision_maker(preference: str, m: int) -> SimulatedDM | None:
-    """The simulated DM of a preference for a task with ``m`` objectives.
+def decision_maker(preference: str, m: int, kind: str | None = None
+                   ) -> SimulatedDM | Go2ProfileDM | None:
+    """The simulated DM of a preference for a task with ``m`` objectives (of ``kind``).
 
     ``"f1"``..``"f3"`` -> ``SimulatedDM(prefers_objective(i))``; ``"fz1"``..``"fz3"`` -> the
-    fuzzy DM (module docstring); :data:`NO_PREFERENCE` -> None.
+    fuzzy DM (module docstring); a Go2 profile -> ``Go2ProfileDM``; :data:`NO_PREFERENCE` ->
+    None.
 
     Raises:
-        ValueError: anything else, or an objective beyond ``m``.
+        ValueError: anything else, an objective beyond ``m``, a Go2 profile on another kind of
+            task, or an objective preference on the Go2.
     """
     if preference == NO_PREFERENCE:
         return None
+    if preference in GO2_PROFILES:
+        if kind is not None and kind != "go2":
+            raise ValueError(f"preference {preference!r} is a Go2 profile; this task is "
+                             f"{kind!r}")
+        return Go2ProfileDM(preference)
+    if kind == "go2":
+        raise ValueError(f"on the Go2 a preference is one of {', '.join(GO2_PROFILES)}, "
+                         f"got {preference!r}")
     kind = preference[:-1] if isinstance(preference, str) else None
     if kind not in ("f", "fz") or preference[-1] not in "123":
         raise ValueError(f"preference must be 'f1'..'f3', 'fz1'..'fz3' or {NO_PREFERENCE!r}, "
@@ -132,4 +149,4 @@ def check_run(algorithm: str, task_id: str, preference: str) -> None:
     if preference == NO_PREFERENCE and algorithm not in A_POSTERIORI:
         raise ValueError(f"{algorithm} needs a decision maker; preference {NO_PREFERENCE!r} is "
                          f"only for {', '.join(sorted(A_POSTERIORI))}")
-    decision_maker(preference, spec.n_obj)
+    decision_maker(preference, spec.n_obj, spec.kind)

@@ -88,7 +88,8 @@ def execute(spec: RunSpec, threads: int = 1) -> RunResult:
 
     registry.check_run(spec.algorithm, spec.task_id, spec.preference)
     cls = registry.algorithm_class(spec.algorithm)
-    dm = registry.decision_maker(spec.preference, envs.task_spec(spec.task_id).n_obj)
+    task = envs.task_spec(spec.task_id)
+    dm = registry.decision_maker(spec.preference, task.n_obj, task.kind)
     config = effective_config(spec, threads)
     before = torch.get_num_threads()
     try:
@@ -102,6 +103,9 @@ def execute(spec: RunSpec, threads: int = 1) -> RunResult:
         result = err.result
     finally:
         torch.set_num_threads(before)
+    choice = getattr(dm, "choice", None)  # the policy a DM picked at the end (Go2 profiles)
+    if choice is not None:
+        result.extra["chosen"] = choice
     result.extra["run_spec"] = spec.to_dict()
     result.extra["run_spec_hash"] = spec.spec_hash
     return result

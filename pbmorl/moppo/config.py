@@ -27,6 +27,10 @@ TASK_DEFAULTS: dict[str, dict[str, Any]] = {
     "MMSD-v1": {"num_envs": 1, "num_steps": 512, "clip_coef": 0.15},
     # mmsd-ref draws s(0) at random: evaluate on 3 fixed seeds (as mmsd.md §8 does for MOIA)
     "MMSD-ref-v1": {"num_envs": 1, "num_steps": 512, "clip_coef": 0.15, "eval_episodes": 3},
+    # Go2 (not in the paper; our choice): 8 copies × 1024 steps per task, legged_gym's γ 0.99,
+    # and the five test runs of §4.1.2 (its reset is random)
+    "Go2-v0": {"num_envs": 8, "num_steps": 1024, "gamma": 0.99, "eval_episodes": 5},
+    "Go2-5obj-v0": {"num_envs": 8, "num_steps": 1024, "gamma": 0.99, "eval_episodes": 5},
 }
 _GENERIC = {"num_envs": 4, "num_steps": 2048, "gamma": 0.995, "clip_coef": 0.2,
             "eval_episodes": 1}

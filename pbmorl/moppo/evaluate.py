@@ -5,6 +5,11 @@ observations normalised with the policy's own statistics (never updated here), t
 action (the Gaussian mean), until termination or truncation. Its objective vector is the mean
 over episodes of the undiscounted sum of the raw objectives. Evaluation env steps are counted and
 returned separately from training steps.
+
+Tasks that report per-step measures (the Go2's speed and torque, ``BatchStep.measures``) get them
+averaged too, in ``Evaluator.last_measures``: for each measure, the mean over every step of the
+policy's test episodes pooled (so the speed is total distance / total time, and the torque the
+mean over all steps, go2.md §7), plus ``survived``, the mean episode length over the horizon.
 """
 
 from __future__ import annotations
@@ -34,6 +39,7 @@ class Evaluator:
         self.sim = envs.make_batched(task_id, K * episodes, seed=seed, **(env_options or {}))
         # slot k's episode j uses seed + j: tile the per-episode seeds across slots
         self._seeds = np.tile(np.arange(episodes), K) + seed
+        self.last_measures: dict[str, np.ndarray] = {}  # name → (K,), see the module docstring
 
     def _reset(self) -> np.ndarray:
         return self.sim.reset(seeds=self._seeds.tolist())  # every slot sees the same seeds
@@ -46,6 +52,8 @@ class Evaluator:
         obs = self._reset().reshape(K, E, -1)
         active = np.ones((K, E), dtype=bool)
         totals = np.zeros((K, E, m))
+        sums: dict[str, np.ndarray] = {}
+        lengths = np.zeros((K, E))
         steps = 0
         while active.any():
             z = obs_norm.normalize(obs, update=False)
@@ -55,7 +63,16 @@ class Evaluator:
                 raise NonFiniteActionError(np.flatnonzero(~finite).tolist())
             st = self.sim.step(action.reshape(K * E, -1))
             totals += st.objectives.reshape(K, E, m) * active[..., None]
+            for name, value in st.measures.items():
+                sums[name] = sums.get(name, 0.0) + value.reshape(K, E) * active
+            lengths += active
             steps += int(active.sum())
             active &= ~st.done.reshape(K, E)
             obs = st.obs.reshape(K, E, -1)
+        self.last_measures = {}
+        if sums:
+            pooled = lengths.sum(axis=1)
+            self.last_measures = {k: v.sum(axis=1) / pooled for k, v in sums.items()}
+            horizon = self.sim.time_limit or self.sim.spec.horizon
+            self.last_measures["survived"] = lengths.mean(axis=1) / horizon
         return totals.mean(axis=1), steps

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import json
 import os
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
@@ -54,6 +54,8 @@ class IterationResult:
         weights: (K, m) the weights the slots trained on.
         train_env_steps, eval_env_steps: steps this iteration used.
         stats: per-slot update statistics.
+        measures: the task's evaluation measures, name → (K,) (the Go2's speed, torque and
+            survived share; empty for the other tasks; see :mod:`pbmorl.moppo.evaluate`).
     """
 
     iteration: int
@@ -62,6 +64,7 @@ class IterationResult:
     train_env_steps: int
     eval_env_steps: int
     stats: UpdateStats
+    measures: dict[str, np.ndarray] = field(default_factory=dict)
 
 
 class MOPPO:
@@ -87,9 +90,14 @@ class MOPPO:
         self.task_id = task_id
         self.spec = envs.task_spec(task_id)
         self.cfg = (config or MOPPOConfig()).resolve(task_id)
-        m = self.spec.n_obj
-        self.weights = check_weights(weights, m).reshape(-1, m)
-        self.K = K = len(self.weights)
+        w = np.asarray(weights, dtype=np.float64)
+        # m: the training reward's size, the task's objectives unless a simulator option makes
+        # it a scalar (the Go2's scalarised-PPO rewards); checked against the simulator below
+        m = int(w.shape[-1]) if w.ndim else self.spec.n_obj
+        if w.ndim not in (1, 2) or w.size == 0 or (
+                m != self.spec.n_obj and "reward" not in (env_options or {})):
+            check_weights(w, self.spec.n_obj)  # raises, before a simulator is built
+        self.K = K = int(w.size // m)
         if total_iterations < 1:
             raise ValueError(f"total_iterations must be >= 1, got {total_iterations}")
         self.total_iterations = int(total_iterations)
@@ -98,12 +106,14 @@ class MOPPO:
         self.dtype = torch.float32 if self.cfg.dtype == "float32" else torch.float64
         self.generator = torch.Generator().manual_seed(int(seed))
         options = dict(env_options or {})
-        if self.spec.kind == "mujoco" and nthread is not None:
+        if self.spec.kind in ("mujoco", "go2") and nthread is not None:
             options["nthread"] = nthread
         n = self.cfg.num_envs
         assert n is not None and self.cfg.gamma is not None
         self.n = n
         sim = envs.make_batched(task_id, K * n, seed=int(seed), **options)
+        self.m = m = sim.n_obj
+        self.weights = check_weights(weights, m).reshape(-1, m)
         self.obs_dim = sim.obs_dim
         if condition_dim < 0:
             raise ValueError(f"condition_dim must be >= 0, got {condition_dim}")
@@ -214,11 +224,11 @@ class MOPPO:
         stats = self.train_iteration()
         F, eval_steps = self.evaluate()
         return IterationResult(it, F, self.weights.copy(), self.steps_per_iteration, eval_steps,
-                               stats)
+                               stats, dict(self.evaluator.last_measures))
 
     # --- slots ------------------------------------------------------------------------------
     def set_weight(self, k: int, weight: np.ndarray) -> None:
-        self.weights[k] = check_weights(weight, self.spec.n_obj)
+        self.weights[k] = check_weights(weight, self.m)
 
     def clone(self, src: int, dst: int) -> None:
         """Slot dst becomes a copy of slot src: parameters, normalisers, optimiser state, weight
@@ -252,7 +262,7 @@ class MOPPO:
             arrays[f"adam/m/{i}"], arrays[f"adam/v/{i}"] = m1, m2
         meta = {"task_id": self.task_id, "weight": self.weights[k].tolist(),
                 "obs_dim": self.obs_dim, "condition_dim": self.condition_dim,
-                "act_dim": self.spec.act_dim, "m": self.spec.n_obj,
+                "act_dim": self.spec.act_dim, "m": self.m,
                 "hidden": self.cfg.hidden, "adam_steps": adam["steps"],
                 "format": "pbmorl-policy-v1"}
         arrays["meta"] = np.array(json.dumps(meta))
@@ -265,7 +275,7 @@ class MOPPO:
         meta.setdefault("condition_dim", 0)  # written before conditioning existed
         expect = {"task_id": self.task_id, "obs_dim": self.obs_dim,
                   "condition_dim": self.condition_dim,
-                  "act_dim": self.spec.act_dim, "m": self.spec.n_obj, "hidden": self.cfg.hidden}
+                  "act_dim": self.spec.act_dim, "m": self.m, "hidden": self.cfg.hidden}
         for key, value in expect.items():
             if meta.get(key) != value:
                 raise ValueError(f"policy {source}: {key} is {meta.get(key)!r}, this "

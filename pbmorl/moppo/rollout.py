@@ -105,7 +105,7 @@ class RolloutCollector:
         """T steps of every copy."""
         K, n = self.K, self.n
         spec = self.sim.spec
-        m, d, a = spec.n_obj, self.sim.obs_dim, spec.act_dim
+        m, d, a = self.sim.n_obj, self.sim.obs_dim, spec.act_dim
         dt = policy.numpy_view("log_std").dtype  # the network's precision
         buf = RolloutBuffer(
             obs=np.zeros((T, K, n, d), dt), actions=np.zeros((T, K, n, a), dt),

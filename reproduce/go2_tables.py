@@ -1,0 +1,269 @@
+"""Go2 tables (1, 5, 13, 14, 15): run or load the grid, score the chosen policies, write outputs.
+
+    python -m reproduce.table1 [--budget smoke|small|paper] [--seeds K] [--executor local|ray]
+                               [--workers N] [--address ADDR] [--no-run]
+
+A row's policy is the one the run returns as chosen (``extra["chosen"]``): for PBMORL the EP
+member of highest utility for the run's simulated DM (:class:`pbmorl.go2_profiles.Go2ProfileDM`,
+the paper's "representative policy"), for scalarised PPO its final policy. Its average speed
+(m/s) and average torque (N·m) are the evaluation measures of :mod:`pbmorl.moppo.evaluate`
+(total distance / total time and the mean over all steps of ‖τ‖₂, over the evaluation protocol's
+test runs; go2.md §7). Written under ``results/<budget>/``: ``<name>.csv`` (tidy: one row per
+table row and metric, mean, std, seeds, the paper's value), ``<name>_seeds.csv`` (every run's
+chosen policy), ``.md`` and ``.tex``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import shlex
+import sys
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+import pandas as pd
+
+from pbmorl.interface import RunResult
+from reproduce import paper as paper_mod
+from reproduce.budgets import BUDGETS, BudgetLevel, get_budget
+from reproduce.go2_experiments import Go2Experiment, Go2Row, go2_seeds
+from reproduce.runner import RECORD_ROOT, RecordStore, RunSpec, run_grid
+
+__all__ = ["Go2Context", "run_go2", "per_seed", "summarise", "claims", "to_markdown",
+           "to_latex", "go2_table_main", "METRICS"]
+
+METRICS = {"avg_speed_mps": ("speed", "average speed (m/s)"),
+           "avg_torque_nm": ("torque", "average torque (N·m)")}
+
+
+@dataclass
+class Go2Context:
+    """A Go2 experiment after its grid ran: the runs of each (row, seed) that finished."""
+
+    exp: Go2Experiment
+    budget: BudgetLevel
+    seeds: list[int]
+    results: dict[tuple[Go2Row, int], RunResult]
+    out: str
+    command: str
+    total: int
+
+    def header(self) -> list[str]:
+        b, task = self.budget, self.exp.task_id
+        lines = [f"Command: `{self.command}`", "", f"Budget: {b.name}: {b.steps(task):,} training "
+                 f"env steps per run; {b.n_queries} queries (PBMORL); MOPPO overrides: "
+                 f"{b.moppo_for(task) or 'task defaults'}. {b.description}.", "",
+                 f"Task: {task}. Seeds: "
+                 f"{self.seeds}. Runs: {len(self.results)} records under "
+                 f"`{RECORD_ROOT}/{self.budget.name}/`."]
+        if self.total > len(self.results):
+            lines += ["", f"**Partial**: {len(self.results)} of {self.total} runs finished; rows "
+                      "without runs are missing and means cover the seeds done."]
+        return lines
+
+
+def _parse(exp: Go2Experiment, argv: Sequence[str] | None) -> argparse.Namespace:
+    what = f"Table {exp.paper_table}" if exp.paper_table else exp.name
+    parser = argparse.ArgumentParser(
+        prog=f"python -m reproduce.{exp.name}",
+        description=f"Regenerates {what}: {exp.title}. Runs the missing records of its grid "
+                    f"({len(exp.rows)} rows on {exp.task_id}), then writes "
+                    f"results/<budget>/{exp.name}.* with the paper's values beside ours.")
+    parser.add_argument("--budget", default="small", choices=list(BUDGETS),
+                        help="smoke (minutes), small (one machine; default) or paper")
+    parser.add_argument("--seeds", type=int, default=None,
+                        help="number of seeds 0..K-1 (default: 1; the budget's at paper)")
+    parser.add_argument("--executor", default="local", choices=["local", "ray"])
+    parser.add_argument("--workers", type=int, default=None,
+                        help="parallel runs (default: the usable CPUs, or the Ray cluster's)")
+    parser.add_argument("--address", default=None, help="Ray cluster address (--executor ray)")
+    parser.add_argument("--runs", default=RECORD_ROOT, help="record folder (results/runs)")
+    parser.add_argument("--out", default=None, help="output folder (results/<budget>)")
+    parser.add_argument("--no-progress", action="store_true")
+    parser.add_argument("--no-run", action="store_true",
+                        help="run nothing: tabulate the finished records (to <out>/partial/)")
+    args = parser.parse_args(argv)
+    if args.seeds is not None and args.seeds < 1:
+        parser.error("--seeds must be >= 1")
+    if args.workers is not None and args.workers < 1:
+        parser.error("--workers must be >= 1")
+    return args
+
+
+def run_go2(exp: Go2Experiment, argv: Sequence[str] | None) -> Go2Context:
+    """Parse the command line and run (or load) the experiment's grid."""
+    args = _parse(exp, argv)
+    budget = get_budget(args.budget)
+    seeds = list(range(args.seeds if args.seeds is not None else go2_seeds(budget)))
+    cells = [(row, seed) for row in exp.rows for seed in seeds]
+    specs: list[RunSpec] = [exp.spec(row, seed, budget) for row, seed in cells]
+    words = list(sys.argv[1:] if argv is None else argv)
+    command = " ".join(["python", "-m", f"reproduce.{exp.name}", *map(shlex.quote, words)])
+    print(f"{exp.name}: {len(set(specs))} runs; {budget.summary()}", flush=True)
+    if args.no_run:
+        store = RecordStore(args.runs)
+        results: list[RunResult | None] = [store.load(s, warn=False) for s in specs]
+    else:
+        results = run_grid(specs, args.runs, executor=args.executor, workers=args.workers,
+                           address=args.address, progress=not args.no_progress)
+    done = {cell: r for cell, r in zip(cells, results, strict=True) if r is not None}
+    out = args.out or os.path.join("results", budget.name)
+    if args.no_run:
+        out = os.path.join(out, "partial")
+    os.makedirs(out, exist_ok=True)
+    return Go2Context(exp, budget, seeds, done, out, command, len(cells))
+
+
+# ---------------------------------------------------------------------------- scoring
+def per_seed(ctx: Go2Context) -> pd.DataFrame:
+    """One row per finished run: its chosen policy's objectives and measures."""
+    rows = []
+    for (row, seed), result in ctx.results.items():
+        chosen = result.extra.get("chosen")
+        if chosen is None:
+            raise ValueError(f"{row.label} seed {seed}: the record has no chosen policy (was it "
+                             "made before the Go2 tables existed? delete it to rerun)")
+        ms = chosen["measures"]
+        rows.append({"table": ctx.exp.paper_table, "task": ctx.exp.task_id,
+                     "preference": row.paper_preference, "setting": row.label,
+                     "policy": row.policy or "", "seed": seed,
+                     "avg_speed_mps": ms["speed"], "avg_torque_nm": ms["torque"],
+                     "survived": ms["survived"], "torque_abs_mean": ms["torque_abs_mean"],
+                     "torque_abs_sum": ms["torque_abs_sum"],
+                     "objectives": json.dumps([round(float(x), 4) for x in chosen["objectives"]]),
+                     "ep_size": len(result.ep_objectives), "status": result.status,
+                     "train_env_steps": result.train_env_steps})
+    return pd.DataFrame(rows)
+
+
+def _paper(exp: Go2Experiment) -> pd.DataFrame | None:
+    if exp.paper_table is None:
+        return None
+    path = os.path.join(paper_mod.OUT, f"table{exp.paper_table:02d}.csv")
+    return pd.read_csv(path, keep_default_na=False)
+
+
+def summarise(ctx: Go2Context, seeds_df: pd.DataFrame) -> pd.DataFrame:
+    """Tidy: one row per (table row, metric) with mean, std (over seeds), seeds, paper value."""
+    paper = _paper(ctx.exp)
+    out = []
+    for row in ctx.exp.rows:
+        sub = seeds_df[(seeds_df.setting == row.label)
+                       & (seeds_df.preference == row.paper_preference)] if len(seeds_df) else None
+        for metric in METRICS:
+            vals = sub[metric].to_numpy(float) if sub is not None else np.array([])
+            ref = np.nan
+            if paper is not None:
+                hit = paper[(paper.preference == row.paper_preference)
+                            & (paper.setting == row.label) & (paper.metric == metric)]
+                ref = float(hit.value.iloc[0]) if len(hit) else np.nan
+            out.append({"table": ctx.exp.paper_table, "task": ctx.exp.task_id,
+                        "preference": row.paper_preference, "setting": row.label,
+                        "policy": row.policy or "", "metric": metric,
+                        "mean": float(vals.mean()) if vals.size else np.nan,
+                        "std": float(vals.std(ddof=1)) if vals.size > 1 else np.nan,
+                        "seeds": int(vals.size), "paper": ref})
+    return pd.DataFrame(out)
+
+
+def claims(ctx: Go2Context, seeds_df: pd.DataFrame) -> list[str]:
+    """The paper's qualitative claims about Tables 1 and 5, checked on our numbers (seed means);
+    none for the sensitivity tables."""
+    if not len(seeds_df) or ctx.exp.name not in ("table1", "table5"):
+        return []
+    pb = seeds_df[seeds_df.setting.str.startswith("PBMORL")]
+    lines = []
+    by_pref = pb.groupby("preference")["avg_speed_mps"].mean().to_dict()
+    if {"Stationary", "Moderate speed", "High speed"} <= set(by_pref):
+        order = by_pref["Stationary"] < by_pref["Moderate speed"] < by_pref["High speed"]
+        lines.append(f"- PBMORL's speeds are ordered stationary < moderate < high (paper: yes): "
+                     f"{'yes' if order else 'no'} ({by_pref['Stationary']:.3f}, "
+                     f"{by_pref['Moderate speed']:.3f}, {by_pref['High speed']:.3f} m/s).")
+    if "Moderate speed" in by_pref:
+        gap = abs(by_pref["Moderate speed"] - 2.5)
+        lines.append(f"- PBMORL's moderate-speed policy is {gap:.3f} m/s from the 2.5 m/s target "
+                     "(paper: 0.10).")
+    ppo = seeds_df[seeds_df.setting.str.startswith("Scalarized")]
+    if len(pb) and len(ppo):
+        def vec(df: pd.DataFrame) -> np.ndarray:
+            return np.array([json.loads(x) for x in df.objectives])
+        P, Q = vec(pb), vec(ppo)
+        dominated = sum(bool(((P >= q).all(axis=1) & (P > q).any(axis=1)).any()) for q in Q)
+        lines.append(f"- Scalarised-PPO policies dominated in objective space by a PBMORL policy: "
+                     f"{dominated} of {len(Q)} (paper: 9 of 10, all but π^c5).")
+    return lines
+
+
+def _fmt(mean: float, std: float) -> str:
+    if not np.isfinite(mean):
+        return "—"
+    return f"{mean:.3f}" + (f" ± {std:.3f}" if np.isfinite(std) else "")
+
+
+def _grid(table: pd.DataFrame) -> tuple[list[str], list[list[str]]]:
+    head = ["Preference", "Setting", "Policy", "Speed ours (m/s)", "Speed paper",
+            "Torque ours (N·m)", "Torque paper", "Seeds"]
+    body = []
+    for (pref, setting, policy), g in table.groupby(["preference", "setting", "policy"],
+                                                     sort=False):
+        s = g[g.metric == "avg_speed_mps"].iloc[0]
+        t = g[g.metric == "avg_torque_nm"].iloc[0]
+        body.append([pref or "—", setting, policy or "—", _fmt(s["mean"], s["std"]),
+                     "—" if not np.isfinite(s.paper) else f"{s.paper:g}",
+                     _fmt(t["mean"], t["std"]),
+                     "—" if not np.isfinite(t.paper) else f"{t.paper:g}", str(int(s.seeds))])
+    return head, body
+
+
+def to_markdown(ctx: Go2Context, table: pd.DataFrame, checks: list[str]) -> str:
+    head, body = _grid(table)
+    lines = [f"# {ctx.exp.name}: {ctx.exp.title}", "", *ctx.header(), "",
+             "| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    lines += ["| " + " | ".join(r) + " |" for r in body]
+    if checks:
+        lines += ["", "Claims of the paper, checked on our numbers:", "", *checks]
+    lines += ["", "Speed: total world-x distance / total time of the test runs; torque: mean "
+              "over every step of ‖τ‖₂ of the 12 applied torques (go2.md §7; the paper does "
+              "not define its torque metric). ± is the std over seeds."]
+    return "\n".join(lines) + "\n"
+
+
+def to_latex(ctx: Go2Context, table: pd.DataFrame) -> str:
+    head, body = _grid(table)
+
+    def esc(x: str) -> str:
+        for a, b in (("_", r"\_"), ("^", r"\^{}"), ("{", r"\{"), ("}", r"\}"), ("±", r"$\pm$"),
+                     ("—", "--"), ("·", r"$\cdot$"), ("%", r"\%")):
+            x = x.replace(a, b)
+        return x
+
+    lines = [f"% {ctx.exp.name}: {ctx.exp.title}"] + [f"% {h}" for h in ctx.header()]
+    lines += [r"\begin{tabular}{lll" + "c" * (len(head) - 3) + "}", r"\hline",
+              " & ".join(esc(h) for h in head) + r" \\", r"\hline"]
+    lines += [" & ".join(esc(c) for c in row) + r" \\" for row in body]
+    lines += [r"\hline", r"\end{tabular}"]
+    return "\n".join(lines) + "\n"
+
+
+def write_go2_table(ctx: Go2Context) -> pd.DataFrame:
+    seeds_df = per_seed(ctx)
+    table = summarise(ctx, seeds_df)
+    base = os.path.join(ctx.out, ctx.exp.name)
+    table.to_csv(f"{base}.csv", index=False)
+    seeds_df.to_csv(f"{base}_seeds.csv", index=False)
+    md = to_markdown(ctx, table, claims(ctx, seeds_df))
+    with open(f"{base}.md", "w") as fh:
+        fh.write(md)
+    with open(f"{base}.tex", "w") as fh:
+        fh.write(to_latex(ctx, table))
+    print(md)
+    return table
+
+
+def go2_table_main(exp: Go2Experiment, argv: Sequence[str] | None = None) -> int:
+    """The ``main`` of a Go2 table module."""
+    write_go2_table(run_go2(exp, argv))
+    return 0
