@@ -15,7 +15,7 @@ from envs import make_batched
 from reproduce import benchmark
 
 
-@pytest.mark.parametrize("task", ["MO-HalfCheetah-v2", "MO-Humanoid-v2", "MMSD-v1"])
+@pytest.mark.parametrize("task", ["MO-HalfCheetah-v2", "MO-Humanoid-v2", "MMSD-v1", "Go2-v0"])
 def test_batched_step_speed(benchmark, task):
     env = make_batched(task, 16, seed=0)
     env.reset()

@@ -20,8 +20,12 @@ def test_budgets_paper_level_is_table4():
     paper = pd.read_csv("../shared/paper/tables/table04.csv")
     steps = paper[paper.hyperparameter == "# of environment steps"].set_index("setting").value
     b = get_budget("paper")
-    assert b.env_steps == {"mujoco2": steps["MuJoCo (m=2)"], "mujoco3": steps["MuJoCo (m=3)"],
-                           "mmsd": steps["Microgrid"]}
+    table4 = {k: b.env_steps[k] for k in ("mujoco2", "mujoco3", "mmsd")}
+    assert table4 == {"mujoco2": steps["MuJoCo (m=2)"], "mujoco3": steps["MuJoCo (m=3)"],
+                      "mmsd": steps["Microgrid"]}
+    # the Go2 has no Table 4 column: MuJoCo's budget is our choice for it
+    assert b.env_steps["go2"] == b.env_steps["go2_5obj"] == steps["MuJoCo (m=2)"]
+    assert setting_of("Go2-v0") == "go2" and setting_of("Go2-5obj-v0") == "go2_5obj"
     queries = paper[paper.hyperparameter == "# of interactions with the DM"].value
     assert (queries == b.n_queries).all() and b.seeds == 10
     assert setting_of("MO-Hopper-v3") == "mujoco3" and setting_of("MMSD-v1") == "mmsd"

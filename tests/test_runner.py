@@ -78,8 +78,11 @@ def test_registry():
     for name, cls in registry.ALGORITHMS.items():
         assert cls.name == name and registry.TASK_KINDS.get(name, 0) != 0
     assert registry.tasks_for("MOIA") == ["MMSD-v1", "MMSD-ref-v1"]
-    assert registry.tasks_for("PGMORL") == registry.tasks_for("RA") == [
-        t for t in registry.envs.MUJOCO_TASK_IDS]
+    assert registry.tasks_for("RA") == list(registry.envs.MUJOCO_TASK_IDS)
+    # PGMORL also runs on the Go2 (Fig. 2C); scalarised PPO only there
+    assert registry.tasks_for("PGMORL") == [*registry.envs.MUJOCO_TASK_IDS,
+                                            *registry.envs.GO2_TASK_IDS]
+    assert registry.tasks_for("Scalarized-PPO") == list(registry.envs.GO2_TASK_IDS)
     assert len(registry.tasks_for("PBMORL")) == len(registry.envs.TASKS)
     dm = registry.decision_maker("f2", 2)
     assert dm.utility.__name__ == "prefers_f2" and registry.decision_maker("none", 3) is None

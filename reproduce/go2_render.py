@@ -1,0 +1,64 @@
+"""Offscreen snapshots of a Go2 policy (Fig. 2B): frames of one deterministic test run.
+
+MuJoCo renders offscreen through EGL (``MUJOCO_GL=egl``, Debian ``libegl1``, which the setup
+installs) or OSMesa (``MUJOCO_GL=osmesa``, ``libosmesa6``); ``MUJOCO_GL`` must be set before
+MuJoCo is first imported, which the figure modules do. Where no renderer works,
+:func:`policy_frames` returns no frames and a message saying what to install.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Any
+
+import mujoco
+import numpy as np
+
+from envs.go2 import Go2Env
+from pbmorl.interactive.render import policy_action
+
+__all__ = ["policy_frames", "NO_RENDERER"]
+
+NO_RENDERER = ("no offscreen renderer: install libegl1 (and set MUJOCO_GL=egl) or libosmesa6 "
+               "(MUJOCO_GL=osmesa) before MuJoCo is imported")
+
+
+def policy_frames(policy: dict[str, Any], times_s: Sequence[float], seed: int = 0,
+                  width: int = 320, height: int = 240, task_id: str = "Go2-v0",
+                  obs_clip: float = 10.0, norm_eps: float = 1e-8
+                  ) -> tuple[list[np.ndarray], str]:
+    """Run ``policy`` (a decoded snapshot, :func:`pbmorl.snapshots.decode_policy`) for one
+    episode from the seeded reset and render the frame at each of ``times_s`` (s).
+
+    Returns:
+        (frames (height, width, 3) uint8, one per time reached before a fall; note): the note
+        is "" or why frames are missing (no renderer, the robot fell at t s).
+    """
+    env = Go2Env(task_id)
+    obs, _ = env.reset(seed=seed)
+    vis = env.model.vis  # rendering only: a brighter headlight and a pale floor
+    vis.headlight.ambient[:] = 0.45
+    vis.headlight.diffuse[:] = 0.65
+    env.model.geom_rgba[env.model.geom("floor").id] = (0.78, 0.82, 0.86, 1.0)
+    try:
+        renderer = mujoco.Renderer(env.model, height, width)
+    except Exception as err:  # no GL platform: a message, not a failure
+        return [], f"{NO_RENDERER} ({type(err).__name__}: {str(err)[:120]})"
+    cam = mujoco.MjvCamera()
+    cam.type = mujoco.mjtCamera.mjCAMERA_TRACKING
+    cam.trackbodyid = env.model.body("base").id
+    cam.distance, cam.azimuth, cam.elevation = 1.4, 120.0, -15.0
+    steps = sorted({int(round(t / env.dt)) for t in times_s})
+    frames, note = [], ""
+    try:
+        for t in range(max(steps) + 1):
+            if t in steps:
+                renderer.update_scene(env.data, camera=cam)
+                frames.append(renderer.render().copy())
+            obs, _, terminated, _, _ = env.step(policy_action(policy, obs, obs_clip, norm_eps))
+            if terminated:
+                note = f"fell at t = {(t + 1) * env.dt:.2f} s"
+                break
+    finally:
+        renderer.close()
+    return frames, note

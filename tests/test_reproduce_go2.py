@@ -1,0 +1,156 @@
+"""The Go2 tables and figures (reproduce.go2_*, table1/5/13/14/15, fig2, fig9)."""
+
+from __future__ import annotations
+
+import ctypes.util
+import json
+import os
+import subprocess
+import sys
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from pbmorl.interface import Budget, RunResult
+from reproduce import registry
+from reproduce.budgets import get_budget
+from reproduce.go2_experiments import GO2_EXPERIMENTS, get_go2_experiment
+from reproduce.go2_tables import Go2Context, claims, per_seed, summarise, to_latex, to_markdown
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+
+
+def test_grids_and_shared_runs():
+    smoke = get_budget("smoke")
+    t1 = get_go2_experiment("table1")
+    assert len(t1.rows) == 13 and len(t1.specs(smoke, [0])) == 13
+    pb = {s.preference: s for s in t1.specs(smoke, [0]) if s.algorithm == "PBMORL"}
+    assert set(pb) == {"stationary", "moderate", "high"}
+    ppo = [s for s in t1.specs(smoke, [0]) if s.algorithm == "Scalarized-PPO"]
+    assert {s.preference for s in ppo} == {"none"}
+    assert sorted((s.config["reward"], tuple(s.config["weights"])) for s in ppo)[0] == (
+        "basic", (0.1, 0.9))
+    # the sensitivity tables' default rows are Table 1's PBMORL runs
+    for name, default in (("table13", "alpha=1.0"), ("table14", "beta=0.1"),
+                          ("table15", "eta=0.2")):
+        exp = GO2_EXPERIMENTS[name]
+        specs = {(r.label, r.preference): exp.spec(r, 0, smoke) for r in exp.rows}
+        assert len(exp.rows) == 9
+        for pref, spec in pb.items():
+            assert specs[(default, pref)] == spec
+    t5 = get_go2_experiment("table5").specs(smoke, [0])
+    assert {s.task_id for s in t5} == {"Go2-5obj-v0"}
+    assert all(s.config["weight_divisions"] == 2 for s in t5)
+    with pytest.raises(ValueError, match="unknown Go2 experiment"):
+        get_go2_experiment("table99")
+
+
+def test_registry_refuses_mismatched_runs():
+    with pytest.raises(ValueError, match="does not apply"):
+        registry.check_run("Scalarized-PPO", "MO-Swimmer-v2", "none")
+    with pytest.raises(ValueError, match="on the Go2 a preference is one of"):
+        registry.check_run("PBMORL", "Go2-v0", "f1")
+    with pytest.raises(ValueError, match="is a Go2 profile"):
+        registry.check_run("PBMORL", "MO-Swimmer-v2", "high")
+    with pytest.raises(ValueError, match="does not apply"):
+        registry.check_run("MORAL", "Go2-v0", "high")
+    registry.check_run("PBMORL", "Go2-5obj-v0", "moderate")
+
+
+def _result(F, speed, torque) -> RunResult:
+    ms = {"speed": speed, "torque": torque, "survived": 1.0, "torque_abs_mean": 1.0,
+          "torque_abs_sum": 12.0}
+    return RunResult("PBMORL", "Go2-v0", 0, Budget(10), {}, np.array([F]), np.array([[.5, .5]]),
+                     extra={"chosen": {"objectives": list(F), "measures": ms}})
+
+
+def _ctx(name, results, tmp_path) -> Go2Context:
+    exp = get_go2_experiment(name)
+    return Go2Context(exp, get_budget("smoke"), [0, 1], results, str(tmp_path), "cmd", 2 * len(
+        exp.rows))
+
+
+def test_summary_means_paper_values_and_claims(tmp_path):
+    exp = get_go2_experiment("table1")
+    rows = {(r.label, r.preference): r for r in exp.rows}
+    st, mo, hi = (rows[("PBMORL", p)] for p in ("stationary", "moderate", "high"))
+    b1 = rows[("Scalarized PPO basic reward [0.1, 0.9]", "none")]
+    c5 = rows[("Scalarized PPO complex reward [0.9, 0.1]", "none")]
+    results = {(st, 0): _result([20.0, 90.0], 0.01, 6.0),
+               (st, 1): _result([20.0, 89.0], 0.03, 8.0),
+               (mo, 0): _result([70.0, 80.0], 2.4, 14.0),
+               (hi, 0): _result([120.0, 60.0], 5.0, 30.0),
+               (b1, 0): _result([20.0, 70.0], 0.0, 30.0),
+               (c5, 0): _result([130.0, 40.0], 5.6, 45.0)}
+    ctx = _ctx("table1", results, tmp_path)
+    seeds = per_seed(ctx)
+    table = summarise(ctx, seeds)
+    assert len(table) == 26  # 13 rows × 2 metrics
+    cell = table[(table.setting == "PBMORL") & (table.preference == "Stationary")
+                 & (table.metric == "avg_speed_mps")].iloc[0]
+    assert cell["mean"] == pytest.approx(0.02) and cell["std"] == pytest.approx(np.std(
+        [0.01, 0.03], ddof=1)) and cell.seeds == 2 and cell.paper == pytest.approx(0.0039)
+    torque = table[(table.setting == c5.label) & (table.metric == "avg_torque_nm")].iloc[0]
+    assert torque.paper == pytest.approx(45.4319) and torque["mean"] == pytest.approx(45.0)
+    missing = table[(table.setting == rows[("Scalarized PPO basic reward [0.5, 0.5]",
+                                             "none")].label)].iloc[0]
+    assert missing.seeds == 0 and np.isnan(missing["mean"])
+    lines = claims(ctx, seeds)
+    assert "yes (0.020, 2.400, 5.000 m/s)" in lines[0]
+    assert "0.100 m/s from the 2.5 m/s target" in lines[1]
+    assert "1 of 2" in lines[2]  # b1 is dominated by π p1, c5 by no PBMORL policy
+    md = to_markdown(ctx, table, lines)
+    assert "| Stationary | PBMORL | pi^{p_1} | 0.020 ± 0.014 | 0.0039 |" in md
+    assert "Partial" in md and "\\hline" in to_latex(ctx, table)
+
+
+def test_sensitivity_table_joins_its_paper_rows(tmp_path):
+    exp = get_go2_experiment("table13")
+    row = next(r for r in exp.rows if r.label == "alpha=0.1" and r.preference == "moderate")
+    ctx = _ctx("table13", {(row, 0): _result([60.0, 50.0], 3.0, 40.0)}, tmp_path)
+    table = summarise(ctx, per_seed(ctx))
+    got = table[(table.setting == "alpha=0.1") & (table.preference == "Moderate speed")]
+    assert dict(zip(got.metric, got.paper, strict=True)) == {"avg_speed_mps": 3.855,
+                                                             "avg_torque_nm": 39.302}
+    assert claims(ctx, per_seed(ctx)) == []
+
+
+def test_fig9_and_partial_table1_from_the_command_line(tmp_path):
+    runs, out = tmp_path / "runs", tmp_path / "out"
+    env = {**os.environ, "OMP_NUM_THREADS": "1"}
+    common = ["--budget", "smoke", "--runs", str(runs), "--out", str(out), "--no-progress"]
+    subprocess.run([sys.executable, "-m", "reproduce.fig9", *common], cwd=ROOT, env=env,
+                   check=True, capture_output=True, timeout=600)
+    assert (out / "fig9.png").stat().st_size > 10_000
+    # fig9's run is Table 1's high-speed PBMORL run: Table 1 tabulates it without running
+    done = subprocess.run([sys.executable, "-m", "reproduce.table1", *common, "--no-run"],
+                          cwd=ROOT, env=env, check=True, capture_output=True, text=True,
+                          timeout=600)
+    assert "1 of 13 runs finished" in done.stdout
+    table = pd.read_csv(out / "partial" / "table1.csv")
+    high = table[(table.preference == "High speed") & (table.metric == "avg_speed_mps")]
+    assert high.seeds.iloc[0] == 1 and high.paper.iloc[0] == pytest.approx(5.5442)
+    seeds = pd.read_csv(out / "partial" / "table1_seeds.csv")
+    F = json.loads(seeds.objectives.iloc[0])
+    assert len(F) == 2 and seeds.survived.iloc[0] <= 1.0
+
+
+@pytest.mark.skipif(ctypes.util.find_library("EGL") is None, reason="no EGL library here")
+def test_snapshots_render_offscreen_with_egl():
+    code = """
+import os
+os.environ["MUJOCO_GL"] = "egl"
+import numpy as np
+from pbmorl.moppo import MOPPO, MOPPOConfig
+from reproduce.go2_render import policy_frames
+t = MOPPO("Go2-v0", np.array([[0.5, 0.5]]), MOPPOConfig(num_envs=1, num_steps=32,
+          num_minibatches=1, torch_threads=1), seed=0)
+frames, note = policy_frames(t.snapshot(0), (0.1, 0.2), width=64, height=48)
+assert len(frames) == 2, note
+assert frames[0].shape == (48, 64, 3) and frames[0].std() > 1.0, note
+print("ok")
+"""
+    done = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True,
+                          text=True, timeout=300)
+    assert done.returncode == 0 and "ok" in done.stdout, done.stderr[-2000:]
