@@ -187,7 +187,7 @@ class BatchedEnv(ABC):
             self._returns[ids] = 0.0
             self._lengths[ids] = 0
         self._obs = obs
-        measures = {k: v.copy() for k, v in self.measures.items()}
+        measures = dict(self.measures)  # subclasses write fresh arrays every step
         return BatchStep(obs, obj, terminated, truncated, final_obs, episodes, measures)
 
     def close(self) -> None:  # noqa: B027  (optional hook; nothing to release by default)

@@ -118,7 +118,9 @@ class BatchedGo2Env(BatchedEnv):
         self._force = self.batch.bind("actuator_force")
         self._sensor = self.batch.bind("sensordata")
         self._warnings = self.batch.warning
-        self._divergence = list(divergence_warnings)
+        lo, hi = min(divergence_warnings), max(divergence_warnings) + 1
+        assert list(range(lo, hi)) == sorted(divergence_warnings)
+        self._divergence = slice(lo, hi)  # contiguous: a view, no fancy indexing per step
         self.prev_action = np.zeros((self.num_envs, ACT_DIM))
         self.measures: dict[str, np.ndarray] = {k: np.zeros(self.num_envs) for k in MEASURES}
 
@@ -156,20 +158,20 @@ class BatchedGo2Env(BatchedEnv):
         before = self._divergence_counts()
         failed = np.zeros(self.num_envs, dtype=bool)
         b = self.num_envs
-        tau_sq, tau_norm = np.zeros(b), np.zeros(b)
-        abs_mean, abs_sum = np.zeros(b), np.zeros(b)
+        tau_sq, tau_norm, abs_sum = np.zeros(b), np.zeros(b), np.zeros(b)
+        force = self._force  # actuator order; the sums below do not depend on the order
         for _ in range(DECIMATION):
             try:
                 self.batch.step(nstep=1)
             except mujoco.batch.SimulationError as err:  # mju_error in some copies
                 failed[err.ids] = True
-            tau = self._force[:, self.act_index]
-            sq = np.einsum("ij,ij->i", tau, tau)
-            tau_sq += sq / DECIMATION
-            tau_norm += np.sqrt(sq) / DECIMATION
-            abs_tau = np.abs(tau)
-            abs_mean += abs_tau.mean(axis=1) / DECIMATION
-            abs_sum += abs_tau.sum(axis=1) / DECIMATION
+            sq = np.einsum("ij,ij->i", force, force)
+            tau_sq += sq
+            tau_norm += np.sqrt(sq)
+            abs_sum += np.abs(force).sum(axis=1)
+        tau_sq /= DECIMATION
+        tau_norm /= DECIMATION
+        abs_sum /= DECIMATION
         qpos, qvel = self._qpos, self._qvel
         v_base, w_base = base_velocities(qpos, qvel)
         vx = qvel[:, 0].copy()
@@ -181,6 +183,7 @@ class BatchedGo2Env(BatchedEnv):
             obj = (obj @ np.asarray(self.weights))[:, None]
         elif self.reward == "complex":
             forces = leg_contact_forces(self._sensor, self.leg_sensors)
+            tau = force[:, self.act_index]  # the last substep's, in joint order
             terms = complex_terms(v_base, w_base, projected_gravity(qpos), qd_prev,
                                   qvel[:, self.dadr], self.prev_action, a, forces,
                                   qpos[:, self.qadr], self.soft_limits, tau, self.dt)
@@ -192,12 +195,13 @@ class BatchedGo2Env(BatchedEnv):
                   & np.isfinite(vx) & np.isfinite(tau_norm))
         bad = failed | (self._divergence_counts() > before) | ~finite
         terminated = bad | base_floor_contact(self._sensor, self.base_sensor)
-        for name, value in (("speed", vx), ("torque", tau_norm), ("torque_abs_mean", abs_mean),
-                            ("torque_abs_sum", abs_sum)):
-            self.measures[name] = np.where(bad, 0.0, value)
-        if bad.any():  # as the single env: a diverged copy ends with zero obs and objectives
+        self.measures = {"speed": vx, "torque": tau_norm, "torque_abs_mean": abs_sum / ACT_DIM,
+                         "torque_abs_sum": abs_sum}
+        if bad.any():  # as the single env: a diverged copy ends with zeros
             obs[bad] = 0.0
             obj[bad] = 0.0
+            for value in self.measures.values():
+                value[bad] = 0.0
         return obs, obj, terminated
 
     def close(self) -> None:

@@ -3,8 +3,10 @@
     python -m reproduce.all [--budget smoke|small|paper] [--seeds K] [--executor local|ray]
                             [--workers N] [--address ADDR] [--skip NAME ...]
 
-Runs ``reproduce.table2`` … ``table12`` and the figures in an order that lets each reuse the
-records of the ones before it, with the same options, and stops at the first failure.
+Runs ``reproduce.table2`` … ``table12``, the Go2's ``table1``, ``table5``, ``table13`` …
+``table15`` and the figures in an order that lets each reuse the records of the ones before it,
+with the same options, and stops at the first failure. ``--only TASK …`` restricts every module to
+those tasks (a Go2 module whose task is not listed is skipped).
 """
 
 from __future__ import annotations
@@ -16,7 +18,8 @@ from collections.abc import Sequence
 __all__ = ["MODULES", "main"]
 
 MODULES = ("table6", "table2", "table7", "table8", "table9", "table10", "table11", "table12",
-           "fig3", "fig6", "fig7", "fig8", "fig10", "fig11", "fig12", "fig13", "fig14")
+           "fig3", "fig6", "fig7", "fig8", "fig10", "fig11", "fig12", "fig13", "fig14",
+           "table1", "table5", "table13", "table14", "table15", "fig2", "fig9")
 
 
 def main(argv: Sequence[str] | None = None) -> int:

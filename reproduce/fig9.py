@@ -60,6 +60,8 @@ def draw(ctx: Go2Context) -> plt.Figure:
 
 def main(argv: Sequence[str] | None = None) -> int:
     ctx = run_go2(EXPERIMENT, argv)
+    if ctx.skipped:
+        return 0
     fig = draw(ctx)
     fig.text(0.01, 0.005, ctx.command, fontsize=5, color="gray")
     save(fig, ctx.out, "fig9")

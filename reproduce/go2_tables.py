@@ -50,6 +50,7 @@ class Go2Context:
     out: str
     command: str
     total: int
+    skipped: bool = False  # --only named other tasks: nothing ran, nothing is written
 
     def header(self) -> list[str]:
         b, task = self.budget, self.exp.task_id
@@ -85,6 +86,9 @@ def _parse(exp: Go2Experiment, argv: Sequence[str] | None) -> argparse.Namespace
     parser.add_argument("--no-progress", action="store_true")
     parser.add_argument("--no-run", action="store_true",
                         help="run nothing: tabulate the finished records (to <out>/partial/)")
+    parser.add_argument("--only", nargs="+", default=None, metavar="TASK",
+                        help=f"run only if {exp.task_id} is among these tasks (as "
+                             "reproduce.all passes it to every module)")
     args = parser.parse_args(argv)
     if args.seeds is not None and args.seeds < 1:
         parser.error("--seeds must be >= 1")
@@ -97,6 +101,10 @@ def run_go2(exp: Go2Experiment, argv: Sequence[str] | None) -> Go2Context:
     """Parse the command line and run (or load) the experiment's grid."""
     args = _parse(exp, argv)
     budget = get_budget(args.budget)
+    out = args.out or os.path.join("results", budget.name)
+    if args.only and exp.task_id not in args.only:
+        print(f"{exp.name}: skipped ({exp.task_id} is not in --only)", flush=True)
+        return Go2Context(exp, budget, [], {}, out, "", 0, skipped=True)
     seeds = list(range(args.seeds if args.seeds is not None else go2_seeds(budget)))
     cells = [(row, seed) for row in exp.rows for seed in seeds]
     specs: list[RunSpec] = [exp.spec(row, seed, budget) for row, seed in cells]
@@ -110,7 +118,6 @@ def run_go2(exp: Go2Experiment, argv: Sequence[str] | None) -> Go2Context:
         results = run_grid(specs, args.runs, executor=args.executor, workers=args.workers,
                            address=args.address, progress=not args.no_progress)
     done = {cell: r for cell, r in zip(cells, results, strict=True) if r is not None}
-    out = args.out or os.path.join("results", budget.name)
     if args.no_run:
         out = os.path.join(out, "partial")
     os.makedirs(out, exist_ok=True)
@@ -265,5 +272,7 @@ def write_go2_table(ctx: Go2Context) -> pd.DataFrame:
 
 def go2_table_main(exp: Go2Experiment, argv: Sequence[str] | None = None) -> int:
     """The ``main`` of a Go2 table module."""
-    write_go2_table(run_go2(exp, argv))
+    ctx = run_go2(exp, argv)
+    if not ctx.skipped:
+        write_go2_table(ctx)
     return 0
