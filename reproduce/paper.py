@@ -40,7 +40,8 @@ LAYOUT = """\
   `PBMORL(20 queries)`, `RSMORL`, `kappa1=80%,kappa2=20%`).
 - **Go2 tables** (1, 5, 13, 14, 15): columns `table, task, preference, setting, metric, value,
   raw` plus the table's own (`policy`, `reward_vector`, `param`, `param_value`); metrics
-  `avg_speed_mps` (m/s) and `avg_torque_nm` (N·m); `task` is `Go2` (no registry id yet).
+  `avg_speed_mps` (m/s) and `avg_torque_nm` (N·m); `task` is `Go2` as printed (the registry's
+  `Go2-5obj-v0` for Table 5, `Go2-v0` for the others).
 - **Table 4** (hyperparameters) is copied as it is.
 """
 
