@@ -160,19 +160,26 @@ def summarise(ctx: Go2Context, seeds_df: pd.DataFrame) -> pd.DataFrame:
     for row in ctx.exp.rows:
         sub = seeds_df[(seeds_df.setting == row.label)
                        & (seeds_df.preference == row.paper_preference)] if len(seeds_df) else None
+        F = ""  # the mean objective vector of the chosen policies, over seeds
+        if sub is not None and len(sub):
+            F = json.dumps([round(float(x), 2) for x in
+                            np.mean([json.loads(v) for v in sub.objectives], axis=0)])
         for metric in METRICS:
             vals = sub[metric].to_numpy(float) if sub is not None else np.array([])
-            ref = np.nan
+            ref, ref_F = np.nan, ""
             if paper is not None:
                 hit = paper[(paper.preference == row.paper_preference)
                             & (paper.setting == row.label) & (paper.metric == metric)]
                 ref = float(hit.value.iloc[0]) if len(hit) else np.nan
+                if len(hit) and "reward_vector" in hit:  # Table 5 prints the objectives
+                    ref_F = str(hit.reward_vector.iloc[0])
             out.append({"table": ctx.exp.paper_table, "task": ctx.exp.task_id,
                         "preference": row.paper_preference, "setting": row.label,
                         "policy": row.policy or "", "metric": metric,
                         "mean": float(vals.mean()) if vals.size else np.nan,
                         "std": float(vals.std(ddof=1)) if vals.size > 1 else np.nan,
-                        "seeds": int(vals.size), "paper": ref})
+                        "seeds": int(vals.size), "paper": ref, "objectives": F,
+                        "paper_objectives": ref_F})
     return pd.DataFrame(out)
 
 
@@ -211,8 +218,11 @@ def _fmt(mean: float, std: float) -> str:
 
 
 def _grid(table: pd.DataFrame) -> tuple[list[str], list[list[str]]]:
+    with_F = bool((table.paper_objectives.fillna("") != "").any())  # Table 5
     head = ["Preference", "Setting", "Policy", "Speed ours (m/s)", "Speed paper",
             "Torque ours (N·m)", "Torque paper", "Seeds"]
+    if with_F:
+        head += ["Objectives ours", "Objectives paper"]
     body = []
     for (pref, setting, policy), g in table.groupby(["preference", "setting", "policy"],
                                                      sort=False):
@@ -222,6 +232,8 @@ def _grid(table: pd.DataFrame) -> tuple[list[str], list[list[str]]]:
                      "—" if not np.isfinite(s.paper) else f"{s.paper:g}",
                      _fmt(t["mean"], t["std"]),
                      "—" if not np.isfinite(t.paper) else f"{t.paper:g}", str(int(s.seeds))])
+        if with_F:
+            body[-1] += [s.objectives or "—", s.paper_objectives or "—"]
     return head, body
 
 

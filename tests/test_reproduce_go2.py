@@ -154,3 +154,17 @@ print("ok")
     done = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True,
                           text=True, timeout=300)
     assert done.returncode == 0 and "ok" in done.stdout, done.stderr[-2000:]
+
+
+def test_table5_prints_both_objective_vectors(tmp_path):
+    exp = get_go2_experiment("table5")
+    row = next(r for r in exp.rows if r.preference == "stationary")
+    F = [0.1, -600.0, 70.0, 96.0, 99.0]
+    ctx = _ctx("table5", {(row, 0): _result(F, 0.0, 12.0), (row, 1): _result(F, 0.0, 12.0)},
+               tmp_path)
+    table = summarise(ctx, per_seed(ctx))
+    got = table[table.preference == "Stationary"].iloc[0]
+    assert got.paper_objectives == "[0.10, 98.0, 98.8, 99.4, 99.9]"
+    assert json.loads(got.objectives) == F
+    assert "| [0.1, -600.0, 70.0, 96.0, 99.0] | [0.10, 98.0, 98.8, 99.4, 99.9] |" in to_markdown(
+        ctx, table, [])
