@@ -18,6 +18,7 @@ Conventions:
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from typing import Any
 
 import gymnasium
@@ -40,7 +41,8 @@ from envs.validation import check_actions
 __all__ = [
     "GO2_TASKS", "OBS_DIM", "ACT_DIM", "DECIMATION", "HORIZON", "ACTION_SCALE", "COMPLEX_SCALES",
     "COMPLEX_WEIGHTS", "quat_rotate_inverse", "observe", "objectives_2", "objectives_5",
-    "complex_terms", "complex_reward", "base_floor_contact", "leg_contact_forces", "Go2Env",
+    "complex_terms", "complex_reward", "base_floor_contact", "leg_contact_forces", "Go2Layout",
+    "Go2Env",
 ]
 
 GO2_TASKS: dict[str, int] = {"Go2-v0": 2, "Go2-5obj-v0": 5}  # task id → objectives
@@ -169,6 +171,29 @@ def complex_reward(r_v: np.ndarray, r_e: np.ndarray, terms: dict[str, np.ndarray
     return np.maximum(r, 0.0) if only_positive else r
 
 
+@dataclass(frozen=True)
+class Go2Layout:
+    """Where the rules read a compiled Go2 model: joint addresses in ``JOINT_NAMES`` order,
+    actuators by joint (:func:`envs.go2_model.actuator_order`), soft limits, contact sensors and
+    the policy period ``dt`` (s)."""
+
+    dt: float
+    act_index: np.ndarray
+    qadr: np.ndarray
+    dadr: np.ndarray
+    soft_limits: np.ndarray
+    base_sensor: int
+    leg_sensors: list[np.ndarray]
+
+    @classmethod
+    def of(cls, model: mujoco.MjModel) -> Go2Layout:
+        jids = [model.joint(n).id for n in JOINT_NAMES]
+        base, legs = contact_sensor_layout(model)
+        return cls(float(model.opt.timestep) * DECIMATION, actuator_order(model),
+                   model.jnt_qposadr[jids], model.jnt_dofadr[jids],
+                   soft_dof_limits(model.jnt_range[jids]), base, legs)
+
+
 # --- contact readouts from sensordata (envs.go2_model contact sensors) ----------------------
 def base_floor_contact(sensordata: np.ndarray, base_adr: int) -> np.ndarray:
     """(B,) bool: some base geom touches the floor (go2.md §4 "Termination")."""
@@ -205,13 +230,10 @@ class Go2Env(gymnasium.Env):
         self.complex_weights = complex_weights
         self.model = build_go2(menagerie_root)
         self.data = mujoco.MjData(self.model)
-        self.dt = float(self.model.opt.timestep) * DECIMATION
-        self.act_index = actuator_order(self.model)
-        jids = [self.model.joint(n).id for n in JOINT_NAMES]
-        self.qadr = self.model.jnt_qposadr[jids]
-        self.dadr = self.model.jnt_dofadr[jids]
-        self.soft_limits = soft_dof_limits(self.model.jnt_range[jids])
-        self.base_sensor, self.leg_sensors = contact_sensor_layout(self.model)
+        lay = Go2Layout.of(self.model)
+        self.dt, self.act_index, self.qadr, self.dadr = lay.dt, lay.act_index, lay.qadr, lay.dadr
+        self.soft_limits, self.base_sensor, self.leg_sensors = (lay.soft_limits, lay.base_sensor,
+                                                                lay.leg_sensors)
         self.observation_space = spaces.Box(-CLIP, CLIP, shape=(OBS_DIM,), dtype=np.float64)
         self.action_space = spaces.Box(-CLIP, CLIP, shape=(ACT_DIM,), dtype=np.float64)
         self.reward_space = spaces.Box(-np.inf, np.inf, shape=(n_obj,), dtype=np.float64)

@@ -1,8 +1,9 @@
 """B copies of the Unitree Go2 on ``mujoco.batch.Batch``, with the rules of :mod:`envs.go2`.
 
 Each env step runs the 4 physics substeps as 4 batched ``step(nstep=1)`` calls so that Στ² (and
-the torque metrics) are averaged over the substeps exactly as :class:`envs.go2.Go2Env` does; copy
-i reproduces a single ``Go2Env`` seeded with ``seed + i`` bit for bit (the tests check it).
+the torque metrics) are averaged over the substeps as :class:`envs.go2.Go2Env` does; copy i
+reproduces a single ``Go2Env`` seeded with ``seed + i`` (physics bit for bit; objectives and
+measures to 1e-9, the torque sums being taken in actuator order; the tests check it).
 
 Besides the objective vector every step reports per-copy ``measures`` (see :data:`MEASURES`);
 the evaluation protocol averages them over the test episodes (:mod:`pbmorl.moppo.evaluate`), which
@@ -30,6 +31,7 @@ from envs.go2 import (
     DECIMATION,
     GO2_TASKS,
     INIT_Z,
+    Go2Layout,
     base_floor_contact,
     base_velocities,
     complex_reward,
@@ -39,9 +41,8 @@ from envs.go2 import (
     objectives_5,
     observe,
     projected_gravity,
-    soft_dof_limits,
 )
-from envs.go2_model import DEFAULT_Q, JOINT_NAMES, actuator_order, build_go2, contact_sensor_layout
+from envs.go2_model import DEFAULT_Q, build_go2
 from envs.kernels import divergence_warnings
 from envs.registry import UnknownTaskError, task_spec
 from envs.validation import check_num_envs
@@ -98,15 +99,12 @@ class BatchedGo2Env(BatchedEnv):
             self.n_obj = 1
             self._returns = np.zeros((self.num_envs, 1))
         self.time_limit = spec.horizon
-        self.m_task = GO2_TASKS[task_id]
+        self.task_objectives = GO2_TASKS[task_id]  # 2 or 5, whatever the training reward
         self.model = build_go2(menagerie_root)
-        self.dt = float(self.model.opt.timestep) * DECIMATION
-        self.act_index = actuator_order(self.model)
-        jids = [self.model.joint(n).id for n in JOINT_NAMES]
-        self.qadr = self.model.jnt_qposadr[jids]
-        self.dadr = self.model.jnt_dofadr[jids]
-        self.soft_limits = soft_dof_limits(self.model.jnt_range[jids])
-        self.base_sensor, self.leg_sensors = contact_sensor_layout(self.model)
+        lay = Go2Layout.of(self.model)
+        self.dt, self.act_index, self.qadr, self.dadr = lay.dt, lay.act_index, lay.qadr, lay.dadr
+        self.soft_limits, self.base_sensor, self.leg_sensors = (lay.soft_limits, lay.base_sensor,
+                                                                lay.leg_sensors)
         self.action_low = np.full(ACT_DIM, -CLIP)
         self.action_high = np.full(ACT_DIM, CLIP)
         nthread = default_threads() if nthread is None else check_num_envs(nthread)
@@ -125,10 +123,6 @@ class BatchedGo2Env(BatchedEnv):
         self.measures: dict[str, np.ndarray] = {k: np.zeros(self.num_envs) for k in MEASURES}
 
     # --- helpers ----------------------------------------------------------------------------
-    @property
-    def measure_names(self) -> tuple[str, ...]:
-        return tuple(MEASURES)
-
     def _divergence_counts(self) -> np.ndarray:
         return self._warnings[:, self._divergence, 1].sum(axis=1)
 
@@ -175,7 +169,7 @@ class BatchedGo2Env(BatchedEnv):
         qpos, qvel = self._qpos, self._qvel
         v_base, w_base = base_velocities(qpos, qvel)
         vx = qvel[:, 0].copy()
-        if self.m_task == 2:
+        if self.task_objectives == 2:
             obj = objectives_2(vx, tau_sq, self.dt)
         else:
             obj = objectives_5(vx, tau_sq, v_base, w_base, self.prev_action, a, self.dt)

@@ -25,7 +25,7 @@ from reproduce.experiments import Experiment
 from reproduce.runner import RECORD_ROOT, RecordStore, RunSpec, run_grid
 from reproduce.tables import score, sign_checks, summarise, to_latex, to_markdown
 
-__all__ = ["parse", "run_experiment", "table_main", "Context"]
+__all__ = ["parse", "run_experiment", "run_or_load", "table_main", "Context"]
 
 
 class Context:
@@ -93,12 +93,7 @@ def run_experiment(exp: Experiment, argv: Sequence[str] | None, what: str) -> Co
     words = list(sys.argv[1:] if argv is None else argv)
     command = " ".join(["python", "-m", f"reproduce.{exp.name}", *map(shlex.quote, words)])
     print(f"{exp.name}: {len(specs)} runs; {budget.summary()}", flush=True)
-    if args.no_run:
-        store = RecordStore(args.runs)
-        results: list[RunResult | None] = [store.load(s, warn=False) for s in specs]
-    else:
-        results = run_grid(specs, args.runs, executor=args.executor, workers=args.workers,
-                           address=args.address, progress=not args.no_progress)
+    results = run_or_load(specs, args)
     done = {s: r for s, r in zip(specs, results, strict=True) if r is not None}
     out = args.out or os.path.join("results", budget.name)
     if args.no_run:
@@ -107,6 +102,16 @@ def run_experiment(exp: Experiment, argv: Sequence[str] | None, what: str) -> Co
               flush=True)
     os.makedirs(out, exist_ok=True)
     return Context(exp, budget, seeds, done, out, command, args.only, len(specs))
+
+
+def run_or_load(specs: Sequence[RunSpec], args: argparse.Namespace) -> list[RunResult | None]:
+    """The grid's results: with ``--no-run`` the finished records only (None where missing),
+    else through the runner with the command line's executor options."""
+    if args.no_run:
+        store = RecordStore(args.runs)
+        return [store.load(s, warn=False) for s in specs]
+    return run_grid(specs, args.runs, executor=args.executor, workers=args.workers,
+                    address=args.address, progress=not args.no_progress)
 
 
 def write_table(ctx: Context) -> pd.DataFrame:

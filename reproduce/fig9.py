@@ -18,9 +18,8 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from pbmorl.archive import nondominated_mask  # noqa: E402
-from reproduce.figures import save  # noqa: E402
 from reproduce.go2_experiments import get_go2_experiment  # noqa: E402
-from reproduce.go2_tables import Go2Context, run_go2  # noqa: E402
+from reproduce.go2_tables import Go2Context, go2_fig_main  # noqa: E402
 
 EXPERIMENT = get_go2_experiment("fig9")
 PANELS = 10
@@ -59,13 +58,7 @@ def draw(ctx: Go2Context) -> plt.Figure:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    ctx = run_go2(EXPERIMENT, argv)
-    if ctx.skipped:
-        return 0
-    fig = draw(ctx)
-    fig.text(0.01, 0.005, ctx.command, fontsize=5, color="gray")
-    save(fig, ctx.out, "fig9")
-    return 0
+    return go2_fig_main(EXPERIMENT, draw, argv)
 
 
 if __name__ == "__main__":

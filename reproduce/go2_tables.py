@@ -20,8 +20,9 @@ import json
 import os
 import shlex
 import sys
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 import pandas as pd
@@ -29,11 +30,13 @@ import pandas as pd
 from pbmorl.interface import RunResult
 from reproduce import paper as paper_mod
 from reproduce.budgets import BUDGETS, BudgetLevel, get_budget
+from reproduce.cli import run_or_load
+from reproduce.figures import save
 from reproduce.go2_experiments import Go2Experiment, Go2Row, go2_seeds
-from reproduce.runner import RECORD_ROOT, RecordStore, RunSpec, run_grid
+from reproduce.runner import RECORD_ROOT, RunSpec
 
 __all__ = ["Go2Context", "run_go2", "per_seed", "summarise", "claims", "to_markdown",
-           "to_latex", "go2_table_main", "METRICS"]
+           "to_latex", "go2_table_main", "go2_fig_main", "METRICS"]
 
 METRICS = {"avg_speed_mps": ("speed", "average speed (m/s)"),
            "avg_torque_nm": ("torque", "average torque (N·m)")}
@@ -111,12 +114,7 @@ def run_go2(exp: Go2Experiment, argv: Sequence[str] | None) -> Go2Context:
     words = list(sys.argv[1:] if argv is None else argv)
     command = " ".join(["python", "-m", f"reproduce.{exp.name}", *map(shlex.quote, words)])
     print(f"{exp.name}: {len(set(specs))} runs; {budget.summary()}", flush=True)
-    if args.no_run:
-        store = RecordStore(args.runs)
-        results: list[RunResult | None] = [store.load(s, warn=False) for s in specs]
-    else:
-        results = run_grid(specs, args.runs, executor=args.executor, workers=args.workers,
-                           address=args.address, progress=not args.no_progress)
+    results = run_or_load(specs, args)
     done = {cell: r for cell, r in zip(cells, results, strict=True) if r is not None}
     if args.no_run:
         out = os.path.join(out, "partial")
@@ -287,4 +285,16 @@ def go2_table_main(exp: Go2Experiment, argv: Sequence[str] | None = None) -> int
     ctx = run_go2(exp, argv)
     if not ctx.skipped:
         write_go2_table(ctx)
+    return 0
+
+
+def go2_fig_main(exp: Go2Experiment, draw: Callable[[Go2Context], Any],
+                 argv: Sequence[str] | None = None) -> int:
+    """The ``main`` of a Go2 figure module: run (or load) its grid, draw, save with the command."""
+    ctx = run_go2(exp, argv)
+    if ctx.skipped:
+        return 0
+    fig = draw(ctx)
+    fig.text(0.01, 0.005, ctx.command, fontsize=5, color="gray")
+    save(fig, ctx.out, exp.name)
     return 0
