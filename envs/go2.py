@@ -213,15 +213,22 @@ class Go2Env(gymnasium.Env):
         task_id: ``"Go2-v0"`` (2 objectives) or ``"Go2-5obj-v0"`` (5 objectives).
         menagerie_root: passed to :func:`envs.go2_model.go2_spec`.
         complex_weights: (C_v, C_e); where given, ``info['complex']`` is eq. 7's scalar reward.
+        render_mode: ``"rgb_array"`` for :meth:`render` (offscreen; needs ``MUJOCO_GL=egl`` or
+            ``osmesa`` set before MuJoCo is imported); width, height: its frame size in pixels.
 
     ``info`` carries ``obj``, the unscaled ``terms`` of App. B.1, ``tau_norm`` (mean ‖τ‖₂ over the
     substeps, the average-torque metric of go2.md §7) and ``vx``.
     """
 
-    metadata: dict[str, Any] = {"render_modes": []}
+    metadata: dict[str, Any] = {"render_modes": ["rgb_array"], "render_fps": 50}
 
     def __init__(self, task_id: str = "Go2-v0", menagerie_root: str | None = None,
-                 complex_weights: tuple[float, float] | None = None) -> None:
+                 complex_weights: tuple[float, float] | None = None,
+                 render_mode: str | None = None, width: int = 320, height: int = 240) -> None:
+        if render_mode not in (None, "rgb_array"):
+            raise ValueError(f"Go2Env renders 'rgb_array' only, got render_mode={render_mode!r}")
+        self.render_mode, self.width, self.height = render_mode, int(width), int(height)
+        self._renderer: mujoco.Renderer | None = None
         if task_id not in GO2_TASKS:
             raise UnknownTaskError(f"unknown Go2 task {task_id!r}; known: {', '.join(GO2_TASKS)}")
         n_obj = GO2_TASKS[task_id]
@@ -239,6 +246,31 @@ class Go2Env(gymnasium.Env):
         self.reward_space = spaces.Box(-np.inf, np.inf, shape=(n_obj,), dtype=np.float64)
         self.reward_dim = n_obj
         self.prev_action = np.zeros(ACT_DIM)
+
+    # --- rendering -------------------------------------------------------------------------
+    def render(self) -> np.ndarray | None:
+        """The current frame (height, width, 3) uint8 from a camera tracking the base, with a
+        brighter headlight and a pale floor (rendering only; the physics is untouched)."""
+        if self.render_mode is None:
+            return None
+        if self._renderer is None:
+            vis = self.model.vis
+            vis.headlight.ambient[:] = 0.45
+            vis.headlight.diffuse[:] = 0.65
+            self.model.geom_rgba[self.model.geom("floor").id] = (0.78, 0.82, 0.86, 1.0)
+            self._renderer = mujoco.Renderer(self.model, self.height, self.width)
+            cam = mujoco.MjvCamera()
+            cam.type = mujoco.mjtCamera.mjCAMERA_TRACKING
+            cam.trackbodyid = self.model.body("base").id
+            cam.distance, cam.azimuth, cam.elevation = 1.4, 120.0, -15.0
+            self._camera = cam
+        self._renderer.update_scene(self.data, camera=self._camera)
+        return self._renderer.render().copy()
+
+    def close(self) -> None:
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None
 
     # --- state views (batch of one) --------------------------------------------------------
     def _q(self) -> np.ndarray:

@@ -11,7 +11,6 @@ from __future__ import annotations
 from collections.abc import Sequence
 from typing import Any
 
-import mujoco
 import numpy as np
 
 from envs.go2 import Go2Env
@@ -34,31 +33,23 @@ def policy_frames(policy: dict[str, Any], times_s: Sequence[float], seed: int = 
         (frames (height, width, 3) uint8, one per time reached before a fall; note): the note
         is "" or why frames are missing (no renderer, the robot fell at t s).
     """
-    env = Go2Env(task_id)
+    env = Go2Env(task_id, render_mode="rgb_array", width=width, height=height)
     obs, _ = env.reset(seed=seed)
-    vis = env.model.vis  # rendering only: a brighter headlight and a pale floor
-    vis.headlight.ambient[:] = 0.45
-    vis.headlight.diffuse[:] = 0.65
-    env.model.geom_rgba[env.model.geom("floor").id] = (0.78, 0.82, 0.86, 1.0)
     try:
-        renderer = mujoco.Renderer(env.model, height, width)
+        env.render()
     except Exception as err:  # no GL platform: a message, not a failure
+        env.close()
         return [], f"{NO_RENDERER} ({type(err).__name__}: {str(err)[:120]})"
-    cam = mujoco.MjvCamera()
-    cam.type = mujoco.mjtCamera.mjCAMERA_TRACKING
-    cam.trackbodyid = env.model.body("base").id
-    cam.distance, cam.azimuth, cam.elevation = 1.4, 120.0, -15.0
     steps = sorted({int(round(t / env.dt)) for t in times_s})
     frames, note = [], ""
     try:
         for t in range(max(steps) + 1):
             if t in steps:
-                renderer.update_scene(env.data, camera=cam)
-                frames.append(renderer.render().copy())
+                frames.append(env.render())
             obs, _, terminated, _, _ = env.step(policy_action(policy, obs, obs_clip, norm_eps))
             if terminated:
                 note = f"fell at t = {(t + 1) * env.dt:.2f} s"
                 break
     finally:
-        renderer.close()
+        env.close()
     return frames, note

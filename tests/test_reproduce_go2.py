@@ -137,8 +137,8 @@ def test_fig9_and_partial_table1_from_the_command_line(tmp_path):
 
 
 @pytest.mark.skipif(ctypes.util.find_library("EGL") is None, reason="no EGL library here")
-def test_snapshots_render_offscreen_with_egl():
-    code = """
+def test_snapshots_render_offscreen_with_egl(tmp_path):
+    code = f"TMP = {str(tmp_path)!r}\n" + """
 import os
 os.environ["MUJOCO_GL"] = "egl"
 import numpy as np
@@ -149,6 +149,11 @@ t = MOPPO("Go2-v0", np.array([[0.5, 0.5]]), MOPPOConfig(num_envs=1, num_steps=32
 frames, note = policy_frames(t.snapshot(0), (0.1, 0.2), width=64, height=48)
 assert len(frames) == 2, note
 assert frames[0].shape == (48, 64, 3) and frames[0].std() > 1.0, note
+# the browser decision maker's rollout GIF works on the Go2 too
+from pbmorl.interactive.render import render_rollout
+out = render_rollout("Go2-v0", t.snapshot(0), os.path.join(TMP, "go2.gif"), width=64,
+                     height=48, max_frames=10)
+assert out["video"] == "go2.gif" and len(out["returns"]) == 2, out
 print("ok")
 """
     done = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True,
