@@ -48,11 +48,13 @@ __all__ = ["PGMORL", "PGMORLConfig", "hyperbolic", "fit_hyperbolic", "Prediction
 
 # PGMORL's warm-up and per-generation iterations over its total iterations T (tasks.md §7);
 # MMSD: the PBMORL reference code's 100 warm-up and 10 per generation over 372 iterations.
+# Go2 (Fig. 2C; not in PGMORL): Walker2d's shares, another legged task.
 _SCHEDULE = {"MO-Ant-v2": (200, 40, 976), "MO-HalfCheetah-v2": (80, 20, 610),
              "MO-Hopper-v2": (200, 40, 976), "MO-Hopper-v3": (200, 40, 976),
              "MO-Humanoid-v2": (200, 40, 1220), "MO-Swimmer-v2": (40, 10, 244),
              "MO-Walker2d-v2": (80, 20, 610), "MMSD-v1": (100, 10, 372),
-             "MMSD-ref-v1": (100, 10, 372)}
+             "MMSD-ref-v1": (100, 10, 372), "Go2-v0": (80, 20, 610),
+             "Go2-5obj-v0": (80, 20, 610)}
 _ALPHA = {"MO-Hopper-v3": 1e6}  # sparsity weight; 1 elsewhere
 
 

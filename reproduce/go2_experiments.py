@@ -8,6 +8,7 @@ preference), turned into the runner's grid like :mod:`reproduce.experiments` doe
   (15 policies).
 - **Tables 13, 14, 15**: PBMORL with α ∈ {0.1, 1, 2}, β ∈ {0.05, 0.1, 0.5}, η ∈ {0.2, 0.5, 1}
   (the defaults 1, 0.1 and 0.2 are Table 1's PBMORL runs, shared).
+- **Fig. 2**: Table 1's runs, and PGMORL (no preference) for panel C.
 - **Fig. 9**: the EP over training of Table 1's high-speed PBMORL run.
 
 The Go2 budget and seeds are ours (:mod:`reproduce.budgets`): 1 seed at the smoke and small
@@ -138,8 +139,9 @@ GO2_EXPERIMENTS: dict[str, Go2Experiment] = {e.name: e for e in (
                   _sensitivity("beta", (0.05, 0.1, 0.5))),
     Go2Experiment("table15", "Go2: sensitivity to the weight bias eta", 15, "Go2-v0",
                   _sensitivity("eta", (0.2, 0.5, 1.0))),
-    Go2Experiment("fig2", "Go2: the policies of Table 1 in objective space, and snapshots", None,
-                  "Go2-v0", _pbmorl_rows() + _ppo_rows()),
+    Go2Experiment("fig2", "Go2: the policies of Table 1 in objective space, snapshots, and "
+                  "PBMORL vs PGMORL under the moderate preference", None, "Go2-v0",
+                  _pbmorl_rows() + _ppo_rows() + (Go2Row("PGMORL", "PGMORL"),)),
     Go2Experiment("fig9", "Go2: the EP over training under the high-speed preference", None,
                   "Go2-v0", tuple(r for r in _pbmorl_rows() if r.preference == "high")),
 )}
