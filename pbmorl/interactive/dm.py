@@ -91,7 +91,8 @@ class WebDM:
 
     def _side(self, rel_dir: str, name: str, F: np.ndarray, ctx: QueryContext) -> dict:
         out = {"F": np.asarray(F, dtype=float).tolist(), "policy": None, "video": None,
-               "note": "no policy snapshot for this vector"}
+               "note": "no policy snapshot for this vector",
+               "measures": ctx.measures.get(tuple(float(x) for x in np.asarray(F)))}
         snap = ctx.snapshot(F)
         if snap is None:
             return out

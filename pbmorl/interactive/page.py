@@ -52,6 +52,11 @@ function values(F){
   const names = (info && info.objectives) || F.map((_, i) => "f" + (i + 1));
   return F.map((v, i) => names[i] + " = " + fmt(v) + (units()[i] ? " " + units()[i] : "")).join("<br>");
 }
+function measured(m){  // the Go2's evaluation measures, where the task has them
+  if (!m) return "";
+  return "<br><small>speed " + fmt(m.speed) + " m/s, torque " + fmt(m.torque) +
+    " N·m, survived " + Math.round(100 * m.survived) + "%</small>";
+}
 function setVideo(el, side){
   el.textContent = "";
   if (side.video){const img = document.createElement("img"); img.src = q("/files/" + side.video);
@@ -91,7 +96,7 @@ function render(s){
     shown = qn; $("question").dataset.index = qn.index;
     for (const side of ["left", "right"]){
       $(side).dataset.f = JSON.stringify(qn[side].F);
-      $(side + "-values").innerHTML = values(qn[side].F);
+      $(side + "-values").innerHTML = values(qn[side].F) + measured(qn[side].measures);
       setVideo($(side + "-video"), qn[side]);
     }
   }
