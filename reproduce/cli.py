@@ -25,7 +25,8 @@ from reproduce.experiments import Experiment
 from reproduce.runner import RECORD_ROOT, RecordStore, RunSpec, run_grid
 from reproduce.tables import score, sign_checks, summarise, to_latex, to_markdown
 
-__all__ = ["parse", "run_experiment", "run_or_load", "table_main", "Context"]
+__all__ = ["parse", "add_grid_arguments", "parse_checked", "run_experiment", "run_or_load",
+           "table_main", "Context"]
 
 
 class Context:
@@ -47,6 +48,36 @@ class Context:
         return lines
 
 
+def add_grid_arguments(parser: argparse.ArgumentParser, seeds_help: str, only_help: str) -> None:
+    """The options every table and figure module shares (module docstring)."""
+    parser.add_argument("--budget", default="small", choices=list(BUDGETS),
+                        help="smoke (CI, minutes), small (one machine, hours; default) or "
+                             "paper (Table 4, a cluster)")
+    parser.add_argument("--seeds", type=int, default=None, help=seeds_help)
+    parser.add_argument("--executor", default="local", choices=["local", "ray"])
+    parser.add_argument("--workers", type=int, default=None,
+                        help="parallel runs (default: the usable CPUs, or the Ray cluster's)")
+    parser.add_argument("--address", default=None, help="Ray cluster address (--executor ray)")
+    parser.add_argument("--only", nargs="+", default=None, metavar="TASK", help=only_help)
+    parser.add_argument("--runs", default=RECORD_ROOT, help="record folder (results/runs)")
+    parser.add_argument("--out", default=None, help="output folder (results/<budget>)")
+    parser.add_argument("--no-progress", action="store_true")
+    parser.add_argument("--no-run", action="store_true",
+                        help="run nothing: tabulate the finished records only (a partial grid's "
+                             "table, marked as such, written to <out>/partial/)")
+
+
+def parse_checked(parser: argparse.ArgumentParser, argv: Sequence[str] | None
+                  ) -> argparse.Namespace:
+    """Parse, refusing a seed or worker count below 1."""
+    args = parser.parse_args(argv)
+    if args.seeds is not None and args.seeds < 1:
+        parser.error("--seeds must be >= 1")
+    if args.workers is not None and args.workers < 1:
+        parser.error("--workers must be >= 1")
+    return args
+
+
 def parse(exp: Experiment, argv: Sequence[str] | None, what: str) -> argparse.Namespace:
     parser = argparse.ArgumentParser(
         prog=f"python -m reproduce.{exp.name}",
@@ -54,28 +85,9 @@ def parse(exp: Experiment, argv: Sequence[str] | None, what: str) -> argparse.Na
                     f"(tasks: {', '.join(exp.tasks)}; columns: "
                     f"{', '.join(c.label for c in exp.columns)}), then writes "
                     f"results/<budget>/{exp.name}.* with the paper's values beside ours.")
-    parser.add_argument("--budget", default="small", choices=list(BUDGETS),
-                        help="smoke (CI, minutes), small (one machine, hours; default) or "
-                             "paper (Table 4, a cluster)")
-    parser.add_argument("--seeds", type=int, default=None,
-                        help="number of seeds 0..K-1 (default: the budget's)")
-    parser.add_argument("--executor", default="local", choices=["local", "ray"])
-    parser.add_argument("--workers", type=int, default=None,
-                        help="parallel runs (default: the usable CPUs, or the Ray cluster's)")
-    parser.add_argument("--address", default=None, help="Ray cluster address (--executor ray)")
-    parser.add_argument("--only", nargs="+", default=None, metavar="TASK",
-                        help=f"restrict to these tasks ({', '.join(exp.tasks)})")
-    parser.add_argument("--runs", default=RECORD_ROOT, help="record folder (results/runs)")
-    parser.add_argument("--out", default=None, help="output folder (results/<budget>)")
-    parser.add_argument("--no-progress", action="store_true")
-    parser.add_argument("--no-run", action="store_true",
-                        help="run nothing: tabulate the finished records only (a partial grid's "
-                             "table, marked as such, written to <out>/partial/)")
-    args = parser.parse_args(argv)
-    if args.seeds is not None and args.seeds < 1:
-        parser.error("--seeds must be >= 1")
-    if args.workers is not None and args.workers < 1:
-        parser.error("--workers must be >= 1")
+    add_grid_arguments(parser, "number of seeds 0..K-1 (default: the budget's)",
+                       f"restrict to these tasks ({', '.join(exp.tasks)})")
+    args = parse_checked(parser, argv)
     if args.only:
         unknown = sorted(set(args.only) - set(exp.tasks))
         if unknown:

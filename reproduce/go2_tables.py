@@ -29,8 +29,8 @@ import pandas as pd
 
 from pbmorl.interface import RunResult
 from reproduce import paper as paper_mod
-from reproduce.budgets import BUDGETS, BudgetLevel, get_budget
-from reproduce.cli import run_or_load
+from reproduce.budgets import BudgetLevel, get_budget
+from reproduce.cli import add_grid_arguments, parse_checked, run_or_load
 from reproduce.figures import save
 from reproduce.go2_experiments import Go2Experiment, Go2Row, go2_seeds
 from reproduce.runner import RECORD_ROOT, RunSpec
@@ -76,27 +76,10 @@ def _parse(exp: Go2Experiment, argv: Sequence[str] | None) -> argparse.Namespace
         description=f"Regenerates {what}: {exp.title}. Runs the missing records of its grid "
                     f"({len(exp.rows)} rows on {exp.task_id}), then writes "
                     f"results/<budget>/{exp.name}.* with the paper's values beside ours.")
-    parser.add_argument("--budget", default="small", choices=list(BUDGETS),
-                        help="smoke (minutes), small (one machine; default) or paper")
-    parser.add_argument("--seeds", type=int, default=None,
-                        help="number of seeds 0..K-1 (default: 1; the budget's at paper)")
-    parser.add_argument("--executor", default="local", choices=["local", "ray"])
-    parser.add_argument("--workers", type=int, default=None,
-                        help="parallel runs (default: the usable CPUs, or the Ray cluster's)")
-    parser.add_argument("--address", default=None, help="Ray cluster address (--executor ray)")
-    parser.add_argument("--runs", default=RECORD_ROOT, help="record folder (results/runs)")
-    parser.add_argument("--out", default=None, help="output folder (results/<budget>)")
-    parser.add_argument("--no-progress", action="store_true")
-    parser.add_argument("--no-run", action="store_true",
-                        help="run nothing: tabulate the finished records (to <out>/partial/)")
-    parser.add_argument("--only", nargs="+", default=None, metavar="TASK",
-                        help=f"run only if {exp.task_id} is among these tasks (as "
-                             "reproduce.all passes it to every module)")
-    args = parser.parse_args(argv)
-    if args.seeds is not None and args.seeds < 1:
-        parser.error("--seeds must be >= 1")
-    if args.workers is not None and args.workers < 1:
-        parser.error("--workers must be >= 1")
+    add_grid_arguments(parser, "number of seeds 0..K-1 (default: 1; the budget's at paper)",
+                       f"run only if {exp.task_id} is among these tasks (as reproduce.all "
+                       "passes it to every module)")
+    args = parse_checked(parser, argv)
     return args
 
 
