@@ -96,15 +96,18 @@ class BatchedEnv(ABC):
         spec: the task's spec.
         num_envs: B ≥ 1.
         seed: copy i is seeded with ``seed + i``.
+        n_obj: size of the reward vector (default the task's objectives; a training reward of
+            the task may be smaller, e.g. the Go2's scalar rewards).
     """
 
-    def __init__(self, spec: TaskSpec, num_envs: int, seed: int = 0) -> None:
+    def __init__(self, spec: TaskSpec, num_envs: int, seed: int = 0,
+                 n_obj: int | None = None) -> None:
         self.spec = spec
         self.num_envs = check_num_envs(num_envs)
         self.obs_dim = spec.obs_dim  # a configurable task may change these two
         # TimeLimit truncation (MuJoCo); None where the task terminates its episodes itself
         self.time_limit: int | None = spec.horizon if spec.kind == "mujoco" else None
-        self.n_obj = spec.n_obj  # a training reward may change it (the Go2's scalar rewards)
+        self.n_obj = spec.n_obj if n_obj is None else int(n_obj)
         # per-step measures of the last step, name → (B,); filled by tasks that have them
         self.measures: dict[str, np.ndarray] = {}
         self.action_low = np.full(spec.act_dim, -np.inf)

@@ -80,9 +80,9 @@ class BatchedGo2Env(BatchedEnv):
         spec = task_spec(task_id)
         if spec.kind != "go2":
             raise UnknownTaskError(f"{task_id!r} is not a Go2 task")
-        super().__init__(spec, num_envs, seed)
         if reward not in GO2_REWARDS:
             raise ValueError(f"reward must be one of {GO2_REWARDS}, got {reward!r}")
+        super().__init__(spec, num_envs, seed, n_obj=spec.n_obj if reward == "objectives" else 1)
         self.reward = reward
         if reward == "objectives":
             if reward_weights is not None:
@@ -96,8 +96,6 @@ class BatchedGo2Env(BatchedEnv):
                 raise ValueError(f"reward={reward!r} needs reward_weights (C_v, C_e), two "
                                  f"finite non-negative numbers; got {reward_weights!r}")
             self.weights = (float(w[0]), float(w[1]))
-            self.n_obj = 1
-            self._returns = np.zeros((self.num_envs, 1))
         self.time_limit = spec.horizon
         self.task_objectives = GO2_TASKS[task_id]  # 2 or 5, whatever the training reward
         self.model = build_go2(menagerie_root)

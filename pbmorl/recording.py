@@ -68,14 +68,6 @@ class RunRecorder:
         msg = str(err) or type(err).__name__
         return RunStoppedError(f"stopped: {msg}", self.result("interrupted", msg))
 
-    def measures_of(self, F: np.ndarray) -> dict[str, float] | None:
-        """The measures of the EP member with objective vector F (None if unknown)."""
-        key = tuple(float(x) for x in np.asarray(F))
-        for f, tag in zip(self.archive.objectives, self.archive.tags, strict=True):
-            if tuple(float(x) for x in f) == key:
-                return tag.get("measures")
-        return None
-
     def result(self, status: str = "ok", message: str = "") -> RunResult:
         extra = dict(self.extra)
         if any("measures" in t for t in self.archive.tags):  # the EP's, in EP order

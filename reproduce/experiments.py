@@ -21,7 +21,7 @@ from reproduce import registry
 from reproduce.budgets import BudgetLevel
 from reproduce.runner import RunSpec
 
-__all__ = ["Column", "Experiment", "EXPERIMENTS", "get_experiment", "PAPER_TASKS"]
+__all__ = ["Column", "Experiment", "EXPERIMENTS", "get_experiment", "PAPER_TASKS", "budget_spec"]
 
 # the paper's task names → the suite's ids (MMSD is the spec's MMSD-v1; mmsd-ref is an extra)
 PAPER_TASKS = {"Ant-v2": "MO-Ant-v2", "HalfCheetah-v2": "MO-HalfCheetah-v2",
@@ -93,21 +93,8 @@ class Experiment:
     def spec(self, task_id: str, column: Column, preference: str, seed: int,
              budget: BudgetLevel) -> RunSpec:
         """The run of one cell, preference and seed at ``budget``."""
-        config: dict[str, Any] = copy.deepcopy(budget.overrides.get(column.algorithm, {}))
-        if column.algorithm not in _NO_MOPPO:
-            config["moppo"] = {**budget.moppo_for(task_id), **config.get("moppo", {})}
-        if column.algorithm in _QUERYING:
-            share = 1.0 if column.query_share is None else column.query_share
-            config["n_queries"] = max(1, round(share * budget.n_queries))
-        for key, value in column.config.items():
-            if isinstance(value, dict) and isinstance(config.get(key), dict):
-                config[key] = {**config[key], **value}
-            else:
-                config[key] = value
-        if column.algorithm in registry.A_POSTERIORI:
-            preference = registry.NO_PREFERENCE
-        return RunSpec(column.algorithm, task_id, preference, seed, budget.name,
-                       budget.steps(task_id), config)
+        return budget_spec(column.algorithm, task_id, preference, seed, budget, column.config,
+                           column.query_share)
 
     def specs(self, budget: BudgetLevel, seeds: Sequence[int],
               only: Sequence[str] | None = None) -> list[RunSpec]:
@@ -118,6 +105,28 @@ class Experiment:
                 for seed in seeds:
                     out[self.spec(task, column, pref, seed, budget)] = None
         return list(out)
+
+
+def budget_spec(algorithm: str, task_id: str, preference: str, seed: int, budget: BudgetLevel,
+                overrides: dict[str, Any], query_share: float | None = None) -> RunSpec:
+    """A run at ``budget``: the budget's overrides of ``algorithm``, its MOPPO settings for the
+    task and (for querying methods) its query count scaled by ``query_share``, then
+    ``overrides`` merged on top (one level deep); a-posteriori methods get no preference."""
+    config: dict[str, Any] = copy.deepcopy(budget.overrides.get(algorithm, {}))
+    if algorithm not in _NO_MOPPO:
+        config["moppo"] = {**budget.moppo_for(task_id), **config.get("moppo", {})}
+    if algorithm in _QUERYING:
+        share = 1.0 if query_share is None else query_share
+        config["n_queries"] = max(1, round(share * budget.n_queries))
+    for key, value in overrides.items():
+        if isinstance(value, dict) and isinstance(config.get(key), dict):
+            config[key] = {**config[key], **value}
+        else:
+            config[key] = value
+    if algorithm in registry.A_POSTERIORI:
+        preference = registry.NO_PREFERENCE
+    return RunSpec(algorithm, task_id, preference, seed, budget.name, budget.steps(task_id),
+                   config)
 
 
 def _pbmorl(label: str = "PBMORL", paper_label: str | None = None,

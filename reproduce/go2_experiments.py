@@ -17,7 +17,6 @@ budgets, the budget's seeds at the paper budget.
 
 from __future__ import annotations
 
-import copy
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Any
@@ -25,14 +24,13 @@ from typing import Any
 from baselines.scalarized_ppo import RSL_RL_PPO
 from envs.go2 import COMPLEX_WEIGHTS
 from pbmorl.go2_profiles import GO2_PROFILES
-from reproduce import registry
 from reproduce.budgets import BudgetLevel
+from reproduce.experiments import budget_spec
 from reproduce.runner import RunSpec
 
 __all__ = ["Go2Row", "Go2Experiment", "GO2_EXPERIMENTS", "get_go2_experiment", "go2_seeds"]
 
 PROFILES = tuple(GO2_PROFILES)  # stationary, moderate, high
-_QUERYING = frozenset({"PBMORL"})
 
 
 @dataclass(frozen=True, eq=False)  # identity: rows are constants (and hold a dict)
@@ -72,20 +70,8 @@ class Go2Experiment:
 
     def spec(self, row: Go2Row, seed: int, budget: BudgetLevel) -> RunSpec:
         """The run of one row and seed at ``budget`` (budget overrides under the row's)."""
-        config: dict[str, Any] = copy.deepcopy(budget.overrides.get(row.algorithm, {}))
-        config["moppo"] = {**budget.moppo_for(self.task_id), **config.get("moppo", {})}
-        if row.algorithm in _QUERYING:
-            config["n_queries"] = budget.n_queries
-        for key, value in row.config.items():
-            if isinstance(value, dict) and isinstance(config.get(key), dict):
-                config[key] = {**config[key], **value}
-            else:
-                config[key] = value
-        preference = row.preference
-        if row.algorithm in registry.A_POSTERIORI:
-            preference = registry.NO_PREFERENCE
-        return RunSpec(row.algorithm, self.task_id, preference, seed, budget.name,
-                       budget.steps(self.task_id), config)
+        return budget_spec(row.algorithm, self.task_id, row.preference, seed, budget,
+                           row.config)
 
     def specs(self, budget: BudgetLevel, seeds: Sequence[int]) -> list[RunSpec]:
         out: dict[RunSpec, None] = {}

@@ -91,13 +91,11 @@ class MOPPO:
         self.spec = envs.task_spec(task_id)
         self.cfg = (config or MOPPOConfig()).resolve(task_id)
         w = np.asarray(weights, dtype=np.float64)
-        # m: the training reward's size, the task's objectives unless a simulator option makes
-        # it a scalar (the Go2's scalarised-PPO rewards); checked against the simulator below
-        m = int(w.shape[-1]) if w.ndim else self.spec.n_obj
-        if w.ndim not in (1, 2) or w.size == 0 or (
-                m != self.spec.n_obj and "reward" not in (env_options or {})):
+        if w.ndim not in (1, 2) or w.size == 0:
             check_weights(w, self.spec.n_obj)  # raises, before a simulator is built
-        self.K = K = int(w.size // m)
+        # K from the shape; the length m is checked against the simulator's reward below (the
+        # task's objectives, or fewer where a simulator option scalarises the reward)
+        self.K = K = 1 if w.ndim == 1 else len(w)
         if total_iterations < 1:
             raise ValueError(f"total_iterations must be >= 1, got {total_iterations}")
         self.total_iterations = int(total_iterations)
