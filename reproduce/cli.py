@@ -11,6 +11,7 @@ writes under ``results/<budget>/``.
 from __future__ import annotations
 
 import argparse
+import glob
 import os
 import shlex
 import sys
@@ -26,7 +27,7 @@ from reproduce.runner import RECORD_ROOT, RecordStore, RunSpec, run_grid
 from reproduce.tables import score, sign_checks, summarise, to_latex, to_markdown
 
 __all__ = ["parse", "add_grid_arguments", "parse_checked", "run_experiment", "run_or_load",
-           "table_main", "Context"]
+           "table_main", "Context", "retire_partial"]
 
 
 class Context:
@@ -34,9 +35,13 @@ class Context:
 
     def __init__(self, exp: Experiment, budget: BudgetLevel, seeds: list[int],
                  results: dict[RunSpec, RunResult], out: str, command: str,
-                 only: list[str] | None, total: int | None = None) -> None:
+                 only: list[str] | None, total: int | None = None, complete: bool = False
+                 ) -> None:
         self.exp, self.budget, self.seeds, self.results = exp, budget, seeds, results
         self.out, self.command, self.only, self.total = out, command, only, total
+        # every run of the whole grid (no --only, no --no-run) finished: the outputs written
+        # to ``out`` supersede any partial ones in ``out/partial/`` (:func:`retire_partial`)
+        self.complete = complete
 
     def header(self) -> list[str]:
         lines = [f"Command: `{self.command}`", "", f"Budget: {self.budget.summary()}. "
@@ -64,7 +69,8 @@ def add_grid_arguments(parser: argparse.ArgumentParser, seeds_help: str, only_he
     parser.add_argument("--no-progress", action="store_true")
     parser.add_argument("--no-run", action="store_true",
                         help="run nothing: tabulate the finished records only (a partial grid's "
-                             "table, marked as such, written to <out>/partial/)")
+                             "table, marked as such, written to <out>/partial/; removed when the "
+                             "whole grid's table is written to <out>)")
 
 
 def parse_checked(parser: argparse.ArgumentParser, argv: Sequence[str] | None
@@ -113,7 +119,23 @@ def run_experiment(exp: Experiment, argv: Sequence[str] | None, what: str) -> Co
         print(f"{exp.name}: {len(done)} of {len(specs)} runs finished; tabulating those",
               flush=True)
     os.makedirs(out, exist_ok=True)
-    return Context(exp, budget, seeds, done, out, command, args.only, len(specs))
+    complete = not args.no_run and not args.only and len(done) == len(specs)
+    return Context(exp, budget, seeds, done, out, command, args.only, len(specs), complete)
+
+
+def retire_partial(out: str, name: str) -> list[str]:
+    """Delete ``<out>/partial/<name>.*`` and ``<name>_*.*``, the outputs of an earlier
+    ``--no-run`` over a grid that has now been written complete to ``out``; returns the
+    paths removed (``table1`` does not match ``table10``)."""
+    part = os.path.join(out, "partial")
+    paths = sorted(glob.glob(os.path.join(glob.escape(part), f"{glob.escape(name)}.*"))
+                   + glob.glob(os.path.join(glob.escape(part), f"{glob.escape(name)}_*.*")))
+    for p in paths:
+        os.remove(p)
+        print(f"removed the superseded partial output {p}")
+    if paths and os.path.isdir(part) and not os.listdir(part):
+        os.rmdir(part)
+    return paths
 
 
 def run_or_load(specs: Sequence[RunSpec], args: argparse.Namespace) -> list[RunResult | None]:
@@ -143,6 +165,8 @@ def write_table(ctx: Context) -> pd.DataFrame:
     with open(f"{base}.tex", "w") as fh:
         fh.write(to_latex(exp, table, ctx.header()))
     print(md)
+    if ctx.complete:
+        retire_partial(ctx.out, exp.name)
     return table
 
 

@@ -6,7 +6,7 @@ from collections.abc import Callable, Sequence
 
 import matplotlib.pyplot as plt
 
-from reproduce.cli import Context, run_experiment
+from reproduce.cli import Context, retire_partial, run_experiment
 from reproduce.experiments import get_experiment
 from reproduce.figures import save
 
@@ -22,4 +22,6 @@ def fig_main(name: str, grid: str, what: str, draw: Callable[[Context], plt.Figu
     fig.text(0.01, 0.005, ctx.command.replace(f"reproduce.{grid}", f"reproduce.{name}"),
              fontsize=5, color="gray")
     save(fig, ctx.out, name)
+    if ctx.complete:
+        retire_partial(ctx.out, name)
     return 0

@@ -30,7 +30,7 @@ import pandas as pd
 from pbmorl.interface import RunResult
 from reproduce import paper as paper_mod
 from reproduce.budgets import BudgetLevel, get_budget
-from reproduce.cli import add_grid_arguments, parse_checked, run_or_load
+from reproduce.cli import add_grid_arguments, parse_checked, retire_partial, run_or_load
 from reproduce.figures import save
 from reproduce.go2_experiments import Go2Experiment, Go2Row, go2_seeds
 from reproduce.runner import RECORD_ROOT, RunSpec
@@ -54,6 +54,7 @@ class Go2Context:
     command: str
     total: int
     skipped: bool = False  # --only named other tasks: nothing ran, nothing is written
+    complete: bool = False  # every run finished (not --no-run): supersedes out/partial/
 
     def header(self) -> list[str]:
         b, task = self.budget, self.exp.task_id
@@ -102,7 +103,8 @@ def run_go2(exp: Go2Experiment, argv: Sequence[str] | None) -> Go2Context:
     if args.no_run:
         out = os.path.join(out, "partial")
     os.makedirs(out, exist_ok=True)
-    return Go2Context(exp, budget, seeds, done, out, command, len(cells))
+    complete = not args.no_run and len(done) == len(cells)
+    return Go2Context(exp, budget, seeds, done, out, command, len(cells), complete=complete)
 
 
 # ---------------------------------------------------------------------------- scoring
@@ -260,6 +262,8 @@ def write_go2_table(ctx: Go2Context) -> pd.DataFrame:
     with open(f"{base}.tex", "w") as fh:
         fh.write(to_latex(ctx, table))
     print(md)
+    if ctx.complete:
+        retire_partial(ctx.out, ctx.exp.name)
     return table
 
 
@@ -280,4 +284,6 @@ def go2_fig_main(exp: Go2Experiment, draw: Callable[[Go2Context], Any],
     fig = draw(ctx)
     fig.text(0.01, 0.005, ctx.command, fontsize=5, color="gray")
     save(fig, ctx.out, exp.name)
+    if ctx.complete:
+        retire_partial(ctx.out, exp.name)
     return 0

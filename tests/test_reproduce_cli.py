@@ -3,6 +3,7 @@ drawn from the same records, and a grid killed midway resumes to the same table.
 
 from __future__ import annotations
 
+import dataclasses
 import glob
 import os
 import signal
@@ -13,7 +14,7 @@ import time
 import pandas as pd
 import pytest
 
-from reproduce import check_outputs, fig7, plot_front, table7
+from reproduce import check_outputs, cli, fig7, fig_common, plot_front, table7
 
 ARGS = ["--budget", "smoke", "--only", "MO-Swimmer-v2", "--workers", "1", "--no-progress"]
 
@@ -104,3 +105,41 @@ def test_no_run_tabulates_finished_records_only(uninterrupted, monkeypatch, tmp_
     merged = part.merge(full, on=keys, suffixes=("", "_full"))
     assert len(part) and len(merged) == len(part)
     assert (merged["mean"] == merged["mean_full"]).all()  # the finished runs score the same
+
+
+def test_retire_partial_removes_only_that_outputs_partial_files(tmp_path):
+    part = tmp_path / "partial"
+    part.mkdir()
+    names = ["table1.csv", "table1_seeds.csv", "table1.md", "table10.csv", "table10_signs.csv",
+             "fig1.png"]
+    for n in names:
+        (part / n).write_text("x")
+    removed = cli.retire_partial(str(tmp_path), "table1")
+    assert sorted(os.path.basename(p) for p in removed) == ["table1.csv", "table1.md",
+                                                             "table1_seeds.csv"]
+    assert sorted(os.listdir(part)) == ["fig1.png", "table10.csv", "table10_signs.csv"]
+    assert cli.retire_partial(str(tmp_path / "nowhere"), "table1") == []
+
+
+def test_a_complete_grid_supersedes_its_partial_table(uninterrupted, monkeypatch, tmp_path):
+    """--no-run over part of a grid writes out/partial/; the complete grid's table removes
+    it, while a run restricted by --only (a different table) leaves it."""
+    import reproduce.runner as runner
+
+    def no_new_runs(*_a, **_k):
+        raise AssertionError("ran a stored run")
+    monkeypatch.setattr(runner, "execute", no_new_runs)
+    swimmer = dataclasses.replace(table7.EXPERIMENT, tasks=("MO-Swimmer-v2",))
+    out = tmp_path / "out"
+    common = ["--budget", "smoke", "--workers", "1", "--no-progress",
+              "--runs", str(uninterrupted / "runs_a"), "--out", str(out)]
+    assert cli.table_main(swimmer, [*common, "--no-run"]) == 0
+    assert fig_common.fig_main("fig7", "table7", "Fig. 7", fig7.draw,
+                               [*ARGS, *common[5:], "--no-run"]) == 0
+    partial = sorted(os.listdir(out / "partial"))
+    assert "table7.md" in partial and "table7_signs.csv" in partial and "fig7.png" in partial
+    assert cli.table_main(swimmer, [*common, "--only", "MO-Swimmer-v2"]) == 0
+    assert sorted(os.listdir(out / "partial")) == partial  # --only: not the whole grid
+    assert cli.table_main(swimmer, common) == 0
+    assert sorted(os.listdir(out / "partial")) == ["fig7.pdf", "fig7.png"]
+    assert (out / "table7.md").exists() and "**Partial**" not in (out / "table7.md").read_text()
