@@ -2,14 +2,31 @@
 baselines.md §5 specifies it, with Reptile (Nichol, Achiam & Schulman 2018) as the first-order
 meta-learner.
 
-- Meta-training (``meta_share`` = 80% of the budget): each meta-step samples K preferences
-  w ~ Dirichlet(1) as tasks; every slot starts from the meta-parameters θ (with fresh Adam state),
-  runs ``inner_iterations`` MOPPO iterations on w·r, and θ moves toward the adapted parameters:
-  θ ← θ + ε_t·(mean_k θ_k − θ), ε_t decaying linearly from ``outer_step`` to 0. The observation
-  and return statistics are averaged over the slots in the same way.
+- Meta-parameters θ: the parameters and observation/return normaliser statistics of one policy.
+  They start as **one** initial network, slot 0's fresh initialisation with its normalisers (the
+  mean of K random networks would be a shrunken network with near-zero actions, which scores the
+  energy objectives' ceiling before any training).
+- Meta-training (``meta_share`` = 80%): each meta-step samples K preferences w ~ Dirichlet(1) as
+  tasks; every slot starts from θ (with fresh Adam state), runs ``inner_iterations`` MOPPO
+  iterations on w·r, and θ moves toward the adapted parameters: θ ← θ + ε_t·(mean_k θ_k − θ),
+  ε_t decaying linearly from ``outer_step`` to 0. The normaliser statistics move in the same way.
 - Fine-tuning (the remaining 20%): one policy starts from θ and trains on the decision maker's
   a-priori weights (floored at 0.05 and renormalised, baselines.md §0), its steps counted.
 - Every evaluation (after every iteration, in both phases) goes to the EP, the output set.
+
+How META-MORL is charged under each protocol (``budget.total(K)`` for the K meta-training tasks,
+which are policies trained in parallel, ``budget.total(1)`` for the one fine-tuned policy):
+
+- paper protocol (``Budget(B, per_task=True)``: every policy trained in parallel is charged B):
+  meta-training gets ``meta_share`` × B per meta-task, K × ``meta_share`` × B in all, and
+  fine-tuning (1 − ``meta_share``) × B; the run spends (K·``meta_share`` + 1 − ``meta_share``)·B.
+- ``equal-compute`` (``Budget(B)``: one total for everyone): meta-training gets ``meta_share`` × B
+  over all K tasks together and fine-tuning the rest of B.
+
+Meta-training runs whole meta-steps (K × ``inner_iterations`` × batch steps) within its share;
+fine-tuning gets whole iterations within what its policy's budget has left after meta-training's
+spend counted against it (per task under the paper protocol, in total under equal-compute), so
+the rounding remainder of meta-training goes to fine-tuning, as it always did.
 
 Simplified: Reptile rather than second-order MAML; the normalisers' statistics are averaged
 rather than meta-learned; the inner learner is MOPPO with its own hyperparameters.
@@ -21,7 +38,6 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
-import torch
 from tqdm import tqdm
 
 import envs
@@ -49,25 +65,32 @@ class METAMORLConfig(WithMOPPO):
     env_options: dict[str, Any] = field(default_factory=dict)
 
 
+# the parts of a slot's snapshot that make up θ (parameters and normaliser statistics)
+_META_KEYS = ("policy/", "obs_rms/", "ret_rms/")
+
+
+def _slot_state(trainer: MOPPO, k: int) -> dict[str, np.ndarray]:
+    """Slot k's parameters and normaliser statistics (float64), from its snapshot."""
+    return {key: np.asarray(value, dtype=np.float64)
+            for key, value in trainer.snapshot(k).items() if key.startswith(_META_KEYS)}
+
+
+def _initial_state(trainer: MOPPO) -> dict[str, np.ndarray]:
+    """θ before the first meta-step: one network, slot 0's fresh initialisation and normalisers."""
+    return _slot_state(trainer, 0)
+
+
 def _meta_state(trainer: MOPPO) -> dict[str, np.ndarray]:
-    """The slots' mean parameters and normaliser statistics."""
-    out = {"flat": trainer.policy.flat.detach().double().numpy().mean(axis=0)}
-    for name, rms in (("obs", trainer.obs_norm.rms), ("ret", trainer.ret_norm.rms)):
-        out[f"{name}_mean"], out[f"{name}_var"] = rms.mean.mean(axis=0), rms.var.mean(axis=0)
-        out[f"{name}_count"] = np.array(rms.count.mean())
-    return out
+    """The slots' mean parameters and normaliser statistics (Reptile's mean_k θ_k)."""
+    states = [_slot_state(trainer, k) for k in range(trainer.K)]
+    return {key: np.mean([s[key] for s in states], axis=0) for key in states[0]}
 
 
-def _broadcast(trainer: MOPPO, state: dict[str, np.ndarray]) -> None:
-    """Every slot takes the meta-state, fresh Adam state and new episodes."""
-    with torch.no_grad():
-        trainer.policy.flat[:] = torch.as_tensor(state["flat"], dtype=trainer.dtype)
+def _broadcast(trainer: MOPPO, state: dict[str, np.ndarray], fresh: dict[str, Any]) -> None:
+    """Every slot takes the meta-state, fresh Adam state and new episodes (``fresh``: a snapshot
+    taken before any update, which supplies the zero Adam state; the caller sets the weights)."""
     for k in range(trainer.K):
-        trainer.optimizer.reset_slot(k)
-        for name, rms in (("obs", trainer.obs_norm.rms), ("ret", trainer.ret_norm.rms)):
-            rms.mean[k], rms.var[k] = state[f"{name}_mean"], state[f"{name}_var"]
-            rms.count[k] = state[f"{name}_count"]
-        trainer.collector.reset_slot(k)
+        trainer.restore(k, {**fresh, **state})
 
 
 class METAMORL:
@@ -86,12 +109,17 @@ class METAMORL:
         w_dm = a_priori_weights(decision_maker, m, cfg.weight_floor)
         K = cfg.meta_tasks or len(das_dennis(m, 5))
         moppo_cfg = cfg.moppo.resolve(task_id)
-        total = budget.total(1)
+        # the module docstring: how META-MORL is charged under each protocol
+        meta_total, fine_total = budget.total(K), budget.total(1)
         per_meta_step = K * cfg.inner_iterations * moppo_cfg.batch_size
-        meta_steps = int(cfg.meta_share * total) // per_meta_step
-        fine_iters = (total - meta_steps * per_meta_step) // moppo_cfg.batch_size
+        meta_steps = int(cfg.meta_share * meta_total) // per_meta_step
+        # meta-training's spend counted against the fine-tuned policy's budget: per task under
+        # the paper protocol (total(1)/total(K) = 1/K), in total under equal-compute (1)
+        charged = meta_steps * per_meta_step * fine_total // meta_total
+        fine_iters = (fine_total - charged) // moppo_cfg.batch_size
         if meta_steps < 1 or fine_iters < 1:
-            raise ValueError(f"META-MORL on {task_id}: budget {total} gives {meta_steps} "
+            raise ValueError(f"META-MORL on {task_id}: budget {fine_total} per policy "
+                             f"({meta_total} for the {K} meta-tasks) gives {meta_steps} "
                              f"meta-steps of {per_meta_step} steps and {fine_iters} fine-tuning "
                              "iterations; both must be >= 1")
         rng = np.random.default_rng(np.random.SeedSequence([seed, 17]))
@@ -101,13 +129,14 @@ class METAMORL:
         rec = RunRecorder(self.name, task_id, seed, budget, cfg, m)
         rec.extra.update({"meta_steps": meta_steps, "fine_tuning_iterations": fine_iters,
                           "weights": w_dm.tolist()})
-        state = _meta_state(meta)
+        fresh = meta.snapshot(0)  # before any update: zero Adam state
+        state = _initial_state(meta)
         it = 0
         bar = tqdm(total=meta_steps * cfg.inner_iterations + fine_iters, disable=not progress,
                    unit="it", desc=f"META-MORL {task_id} seed {seed}")
         try:
             for t in range(meta_steps):
-                _broadcast(meta, state)
+                _broadcast(meta, state, fresh)
                 for k, w in enumerate(rng.dirichlet(np.ones(m), size=K)):
                     meta.set_weight(k, w)
                 for _ in range(cfg.inner_iterations):
@@ -120,10 +149,9 @@ class METAMORL:
                 adapted = _meta_state(meta)
                 eps = cfg.outer_step * (1.0 - t / meta_steps)
                 state = {key: state[key] + eps * (adapted[key] - state[key]) for key in state}
-            _broadcast(meta, state)
             fine = MOPPO(task_id, w_dm[None], moppo_cfg, seed=seed + 1,
                          total_iterations=fine_iters, env_options=cfg.env_options)
-            fine.restore(0, meta.snapshot(0))
+            fine.restore(0, {**fresh, **state})  # θ with fresh Adam state
             fine.set_weight(0, w_dm)
             before, eval_steps = fine.evaluate()
             rec.eval_env_steps += eval_steps

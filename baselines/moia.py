@@ -14,6 +14,9 @@ unpublished immune algorithm.
   the member of smallest crowding distance.
 - Output Π = D (its weights are recorded as zeros: the method has none). No decision maker
   (a-posteriori method).
+- Budget: a population method, charged like PBMORL's population on the task: ``budget.total(K)``
+  schedule env steps with K = the Das–Dennis count of H = 5 (21 for MMSD's three objectives), K × B
+  under the paper's protocol and B under ``equal-compute``.
 
 Simplified relative to Chiu et al.: their operators, sizes, encoding and "fair" pick are not
 public (mmsd.md §8 "Unknown"); this follows the recommended NNIA design. SBX (Deb & Agrawal 1995),
@@ -35,6 +38,7 @@ from pbmorl.interface import Budget, EvaluatedPoint, RunResult
 from pbmorl.metrics import hypervolume
 from pbmorl.moppo import config_from_dict
 from pbmorl.recording import RunRecorder
+from pbmorl.weights import das_dennis
 
 __all__ = ["MOIA", "MOIAConfig", "crowding_distance", "sbx", "polynomial_mutation"]
 
@@ -140,7 +144,7 @@ class MOIA:
         T = int(cfg.env_options.get("horizon", spec.horizon))
         genes = 3 * T
         p_m = cfg.p_m if cfg.p_m is not None else 1.0 / genes
-        total = budget.total(1)
+        total = budget.total(len(das_dennis(spec.n_obj, 5)))  # the module docstring's K
         if total < (cfg.n_archive + cfg.n_clones) * T:
             raise ValueError(f"MOIA: budget {total} env steps is below one initialisation and "
                              f"one generation ({(cfg.n_archive + cfg.n_clones) * T} steps)")

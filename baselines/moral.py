@@ -5,19 +5,35 @@ AAMAS 2022), as baselines.md §3 specifies it for a shared MOPPO core.
   mean of linear weights normalised onto the simplex; the per-objective reward normalisation of
   MOPPO is applied before the weighting.
 - Posterior over w on the positive part of the unit ball (uniform prior), with the Bradley–Terry
-  likelihood σ(w·Δ̂) of an answer "a ≻ b" for the return difference Δ̂ = (F_a − F_b)/scale
-  (scale: the per-objective range of the training returns seen so far), sampled by
-  Metropolis–Hastings (Gaussian proposal, covariance ``proposal_var``·I, ``warmup`` then
+  likelihood σ(w·Δ/τ) of an answer "a ≻ b" for the raw return difference Δ = F_a − F_b, sampled
+  by Metropolis–Hastings (Gaussian proposal, covariance ``proposal_var``·I, ``warmup`` then
   ``n_samples`` kept). Indifferent answers carry no Bradley–Terry information and are dropped.
+  With MORAL's proposal covariance 1 and this likelihood the chain accepts a few per cent of its
+  proposals for m = 2 and under 1% for m = 3; on MO-HalfCheetah-v2 and MO-Hopper-v3 returns its
+  posterior mean weight after 40 answers agrees with a well-mixed chain's (covariance 0.01)
+  within about 0.05.
+- The temperature τ (a scalar, in return units): at each query, the median ‖F_i − F_j‖ over the
+  candidate pairs divided by ``sharpness`` κ = 10, kept with that answer. A typical candidate
+  difference then gives |w·Δ/τ| up to κ (σ up to 0.99995) instead of the ≤ 1 (σ within about
+  [0.27, 0.73]) of Δ divided by the return range, so 40 answers concentrate the posterior; ‖w‖
+  ≤ 1 lets the posterior make the likelihood flatter (an effective temperature τ/‖w‖ ≥ τ) where
+  answers disagree. MORAL's code (``moral/active_learning.py``) fixes τ = 1 on its gridworld
+  returns, whose AIRL components are divided by an estimated utopia return; a fixed τ has no
+  meaning across the suite's return scales, hence τ from the spread of the compared returns.
+- Scale of the weights: τ is one number, so it sets the likelihood's sharpness but not the
+  direction of w, which is learned on the raw returns. w̄ is therefore applied on that same raw
+  scale: MOPPO de-normalises each objective's advantage (× its return normaliser's std) before
+  the weighted sum w̄·A, and then standardises the scalar advantage.
 - Queries: ``n_queries`` (40, as PBMORL) at the fixed schedule k·budget/(q + 2), k = 1..q. Each
   query compares two episodes of the most recent rollout, the pair that maximises the expected
-  volume removal min(E_w[1 − σ(w·Δ̂)], E_w[1 − σ(−w·Δ̂)]); a query that falls due before two
+  volume removal min(E_w[1 − σ(w·Δ/τ)], E_w[1 − σ(−w·Δ/τ)]); a query that falls due before two
   episodes have ended waits for them.
 - Output Π: the EP of every evaluation of the policy (after every iteration).
 
 Simplified relative to MORAL: no AIRL reward learning (the environment supplies the objective
 vector), Bradley–Terry rather than the code's min(1, exp(·)) likelihood (the PBMORL paper's
-description), 2,000 posterior samples instead of 10,000, MOPPO instead of MORAL's PPO settings.
+description), τ from the candidates' spread rather than 1, 2,000 posterior samples instead of
+10,000, MOPPO instead of MORAL's PPO settings.
 """
 
 from __future__ import annotations
@@ -39,7 +55,8 @@ __all__ = ["MORAL", "MORALConfig", "BradleyTerryPosterior"]
 
 
 class BradleyTerryPosterior:
-    """Samples of linear weights w ≥ 0, ‖w‖ ≤ 1, given answers on return differences.
+    """Samples of linear weights w ≥ 0, ‖w‖ ≤ 1, given answers on return differences, under the
+    Bradley–Terry likelihood σ(w·Δ/τ) (τ given with each answer).
 
     Args:
         m: objectives. n_samples, warmup: MH samples kept and discarded. proposal_var: the
@@ -65,9 +82,12 @@ class BradleyTerryPosterior:
             return -np.inf
         return float(log_expit(self.deltas @ w).sum())
 
-    def update(self, delta: np.ndarray) -> None:
-        """Add one answer as the winner-minus-loser difference Δ̂ (m,), then resample."""
-        self.deltas = np.vstack([self.deltas, delta])
+    def update(self, delta: np.ndarray, temperature: float = 1.0) -> None:
+        """Add one answer as the winner-minus-loser difference Δ (m,) with its temperature τ
+        (kept as Δ/τ), then resample."""
+        if not temperature > 0:
+            raise ValueError(f"temperature must be > 0, got {temperature}")
+        self.deltas = np.vstack([self.deltas, np.asarray(delta, dtype=np.float64) / temperature])
         w = self.samples.mean(axis=0)
         lp = self._log_post(w)
         out = np.empty((self.n_samples, self.m))
@@ -85,22 +105,24 @@ class BradleyTerryPosterior:
         w = np.maximum(self.samples.mean(axis=0), 1e-12)
         return w / w.sum()
 
-    def volume_removal(self, deltas: np.ndarray) -> np.ndarray:
-        """min(E[1 − σ(w·Δ)], E[1 − σ(−w·Δ)]) for each candidate difference, (p,)."""
-        z = deltas @ self.samples.T  # (p, S)
+    def volume_removal(self, deltas: np.ndarray, temperature: float = 1.0) -> np.ndarray:
+        """min(E[1 − σ(w·Δ/τ)], E[1 − σ(−w·Δ/τ)]) for each candidate difference, (p,)."""
+        z = (deltas / temperature) @ self.samples.T  # (p, S)
         p = 1.0 / (1.0 + np.exp(-z))
         return np.minimum((1.0 - p).mean(axis=1), p.mean(axis=1))
 
 
 @dataclass(frozen=True)
 class MORALConfig(WithMOPPO):
-    """Attributes: queries; posterior sampler settings; episodes a query may pick from; MOPPO;
-    simulator options."""
+    """Attributes: queries; posterior sampler settings; the likelihood's sharpness κ (τ = the
+    candidates' median return difference / κ); episodes a query may pick from; MOPPO; simulator
+    options."""
 
     n_queries: int = 40
     n_samples: int = 2000
     warmup: int = 1000
     proposal_var: float = 1.0
+    sharpness: float = 10.0
     recent_episodes: int = 20
     moppo: MOPPOConfig = field(default_factory=MOPPOConfig)
     env_options: dict[str, Any] = field(default_factory=dict)
@@ -117,6 +139,8 @@ class MORAL:
         cfg = MORALConfig.coerce(config)
         if decision_maker is None:
             raise ValueError("MORAL needs a decision maker (e.g. pbmorl.decision.SimulatedDM)")
+        if not cfg.sharpness > 0:
+            raise ValueError(f"MORAL: sharpness must be > 0, got {cfg.sharpness}")
         spec = envs.task_spec(task_id)
         m = spec.n_obj
         moppo_cfg = cfg.moppo.resolve(task_id)
@@ -131,7 +155,6 @@ class MORAL:
         rec = RunRecorder(self.name, task_id, seed, budget, cfg, m)
         schedule = [k * total // (cfg.n_queries + 2) for k in range(1, cfg.n_queries + 1)]
         rng = np.random.default_rng(np.random.SeedSequence([seed, 11]))
-        lo, hi = np.full(m, np.inf), np.full(m, -np.inf)
         rec.extra["weights"] = []
         try:
             for it in tqdm(range(iterations), desc=f"MORAL {task_id} seed {seed}",
@@ -143,23 +166,17 @@ class MORAL:
                            measures=step.measures)
                 episodes = list(trainer.collector.episode_returns[0])
                 new = trainer.collector.returns_since(0, seen)
-                if new:  # the scale: the range of every training return seen so far
-                    lo = np.minimum(lo, np.min(new, axis=0))
-                    hi = np.maximum(hi, np.max(new, axis=0))
                 # candidates: this rollout's episodes, or the latest ones if it ended fewer than 2
                 pool = new if len(new) >= 2 else episodes
                 recent = np.array(pool[-cfg.recent_episodes:]).reshape(-1, m)
                 while schedule and schedule[0] <= rec.train_env_steps and len(recent) >= 2:
                     schedule.pop(0)
-                    scale = np.where(hi > lo, hi - lo, 1.0)
-                    i, j = self._pick(recent, scale, posterior, rng)
-                    answer = ask(decision_maker, recent[i], recent[j])
+                    i, j, answer, tau = self._query(recent, posterior, decision_maker, rng,
+                                                    cfg.sharpness)
                     rec.queries.append({"iteration": it, "env_steps": rec.train_env_steps,
                                         "pair": [recent[i].tolist(), recent[j].tolist()],
-                                        "answer": int(answer)})
+                                        "answer": int(answer), "temperature": tau})
                     if answer != Answer.INDIFFERENT:
-                        win, lose = (i, j) if answer == Answer.BETTER else (j, i)
-                        posterior.update((recent[win] - recent[lose]) / scale)
                         trainer.set_weight(0, posterior.mean_weight())
                 rec.extra["weights"].append(trainer.weights[0].tolist())
         except STOPS as err:  # a clean stop keeps everything recorded so far
@@ -167,11 +184,33 @@ class MORAL:
         return rec.result()
 
     @staticmethod
-    def _pick(recent: np.ndarray, scale: np.ndarray, posterior: BradleyTerryPosterior,
+    def _temperature(recent: np.ndarray, sharpness: float) -> float:
+        """τ: the median ‖F_i − F_j‖ over the candidate pairs, divided by κ (1 where all the
+        candidates are equal, whose comparisons carry no information either way)."""
+        ii, jj = np.triu_indices(len(recent), k=1)
+        spread = float(np.median(np.linalg.norm(recent[ii] - recent[jj], axis=1)))
+        return spread / sharpness if spread > 0 else 1.0
+
+    @classmethod
+    def _query(cls, recent: np.ndarray, posterior: BradleyTerryPosterior, decision_maker: Any,
+               rng: np.random.Generator, sharpness: float = 10.0
+               ) -> tuple[int, int, Answer, float]:
+        """One query among the candidate returns ``recent`` (p, m): τ, the pair, the answer and
+        the posterior's update. Returns (i, j, answer, τ)."""
+        tau = cls._temperature(recent, sharpness)
+        i, j = cls._pick(recent, tau, posterior, rng)
+        answer = ask(decision_maker, recent[i], recent[j])
+        if answer != Answer.INDIFFERENT:
+            win, lose = (i, j) if answer == Answer.BETTER else (j, i)
+            posterior.update(recent[win] - recent[lose], tau)
+        return i, j, answer, tau
+
+    @staticmethod
+    def _pick(recent: np.ndarray, temperature: float, posterior: BradleyTerryPosterior,
               rng: np.random.Generator) -> tuple[int, int]:
         """The pair of recent episodes with the largest expected volume removal (ties: random)."""
         ii, jj = np.triu_indices(len(recent), k=1)
-        score = posterior.volume_removal((recent[ii] - recent[jj]) / scale)
+        score = posterior.volume_removal(recent[ii] - recent[jj], temperature)
         best = np.flatnonzero(score >= score.max() - 1e-12)
         k = int(rng.choice(best))
         return int(ii[k]), int(jj[k])

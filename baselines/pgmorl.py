@@ -37,6 +37,7 @@ from scipy.optimize import least_squares
 from tqdm import tqdm
 
 import envs
+from pbmorl.buffers import PerformanceBuffers
 from pbmorl.interface import Budget, RunResult
 from pbmorl.metrics import hypervolume, sparsity
 from pbmorl.moppo import MOPPO, MOPPOConfig, WithMOPPO
@@ -113,37 +114,6 @@ class PredictionModel:
                 out[:, j] = hyperbolic(candidates[:, j], *fit_hyperbolic(W[near, j], D[near, j],
                                                                          w))
         return F + out
-
-
-class PerformanceBuffers:
-    """Buckets by direction in objective space, each keeping the ``size`` points farthest from
-    the origin; entries carry a payload (the policy's snapshot and weight)."""
-
-    def __init__(self, m: int, size: int = 2) -> None:
-        self.m, self.size = m, size
-        self.directions = None if m == 2 else das_dennis(m, 19)  # 210 for m = 3
-        if self.directions is not None:
-            self.directions = self.directions / np.linalg.norm(self.directions, axis=1,
-                                                               keepdims=True)
-        self.buckets: dict[int, list[tuple[np.ndarray, Any]]] = {}
-
-    def bucket(self, F: np.ndarray) -> int:
-        if self.m == 2:
-            theta = np.arctan2(F[1], F[0])
-            return int(min(99, max(0, theta / (np.pi / 2) * 100)))
-        return int(np.argmax(self.directions @ (F / np.linalg.norm(F))))
-
-    def insert(self, F: np.ndarray, payload: Any) -> bool:
-        if (F <= 0).any():
-            return False
-        entries = self.buckets.setdefault(self.bucket(F), [])
-        entries.append((np.asarray(F, float), payload))
-        entries.sort(key=lambda e: -float(np.linalg.norm(e[0])))
-        del entries[self.size:]
-        return any(e[1] is payload for e in entries)
-
-    def entries(self) -> list[tuple[np.ndarray, Any]]:
-        return [e for k in sorted(self.buckets) for e in self.buckets[k]]
 
 
 def candidate_weights(w: np.ndarray, n: int, rng: np.random.Generator) -> np.ndarray:
@@ -248,7 +218,8 @@ class PGMORL:
             for g in range(generations + 1):
                 for k in range(K):
                     model.add(trainer.weights[k], before[k], after[k])
-                    buffers.insert(after[k], (trainer.snapshot(k), trainer.weights[k].copy()))
+                    buffers.insert(after[k],
+                                   lambda k=k: (trainer.snapshot(k), trainer.weights[k].copy()))
                 if g == generations:
                     break
                 entries = buffers.entries()

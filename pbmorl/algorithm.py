@@ -2,19 +2,31 @@
 
 1. **Seeding** (§3.1): Das–Dennis weights (H = 5), one fresh policy each, trained by MOPPO for
    the seeding share of the budget (Table 4: 5% for MuJoCo, 1% for MMSD).
-2. **Rounds**: the q queries are spread evenly over the rounds after seeding (several per round
-   when there are fewer rounds than queries). A query picks two distinct candidates (the round's
+2. **Rounds** of ``iterations_per_round`` MOPPO iterations (st_r; the authors' ``update_iter`` =
+   10): the q queries are spread evenly over the rounds after seeding (several per round when
+   there are fewer rounds than queries). A query picks two distinct candidates (the round's
    policies plus the EP, deduplicated by objective vector) by the acquisition of eq. 2 (a seeded
    random pair for the first query, and always under ``consultation="random"``), asks the
-   decision maker, and refits the preference model. Preference translation (§3.2.3) then turns
-   the model's predictions on the round's policies into the next tasks; MOPPO trains them for
-   ``iterations_per_round`` iterations, and every evaluated policy is offered to the EP.
-   As in Alg. 1, translation follows elicitation, so it runs only in rounds with a query; the
-   other rounds keep training the current tasks. ñ_π of eq. 2 counts queries per policy, a slot
-   being one policy from its creation until a clone overwrites it. The GP's inputs are
-   normalised by the bounds of every objective vector evaluated so far (method.md).
-3. **Output**: the EP, the non-dominated set of every policy evaluated from the end of seeding on
+   decision maker, and refits the preference model. Preference translation (§3.2.3,
+   :mod:`pbmorl.translate`) then ranks the **population** Π_c of stored policies
+   (:mod:`pbmorl.stored`: PGMORL's performance buffers over every evaluated policy, as the
+   authors' code reads the paper's "candidate policies") and restores the next K tasks into the
+   slots: κ1 = floor(0.8·K) exploitation tasks continuing from stored policies (parameters,
+   normalisers, optimiser state) and K − κ1 exploration tasks. As in Alg. 1, translation follows
+   elicitation, so it runs only in rounds with a query; the other rounds keep training the
+   current tasks. ñ_π of eq. 2 counts queries per policy id (a slot's policy keeps its id while
+   it trains; an exploration task is a new policy). The GP's inputs are normalised by the bounds
+   of every objective vector evaluated so far (method.md).
+3. **EP pruning** (the authors' code, ``morl/pbmorl.py``; the paper is silent; method.md "Rounds
+   and queries"): after every ``ep_prune_every`` rounds (10: the authors prune when their round
+   counter, which they call ``iteration``, is a multiple of 10) the EP keeps its best
+   ``ep_prune_keep`` (85%) by the model's mean, stopping at a negative mean (the best member is
+   always kept). ``ep_prune=False`` turns it off.
+4. **Output**: the EP, the non-dominated set of every policy evaluated from the end of seeding on
    (the policies seeding ends with included), negative components kept.
+
+Budget: ``budget.total(K)`` training env steps, K × B under the paper's protocol (every
+parallel policy is charged B, ``Budget(B, per_task=True)``), B under ``equal-compute``.
 
 Variants are configuration: ``preference_model`` ("gp", "ranksvm" for RSMORL, "linear" for
 WLMORL), ``consultation`` ("random" for RQ3), ``seeding_scalarization="tch"`` for PBMORL-TCH, and
@@ -31,12 +43,14 @@ import numpy as np
 from tqdm import tqdm
 
 import envs
+from pbmorl.archive import prune_by_utility
 from pbmorl.consult import random_pair, select_pair
 from pbmorl.decision import QueryContext, ask, wants_context
 from pbmorl.interface import Budget, RunResult
 from pbmorl.moppo import MOPPO, MOPPOConfig, WithMOPPO
 from pbmorl.preference.gp import EvidenceSelectedGP, PreferenceGP
 from pbmorl.recording import STOPS, RunRecorder
+from pbmorl.stored import StoredPopulation
 from pbmorl.translate import translate
 from pbmorl.weights import das_dennis
 
@@ -55,7 +69,11 @@ class PBMORLConfig(WithMOPPO):
         dense_divisions: H̃ of translation's dense weights (20).
         seeding_share: share of the budget for seeding; None: Table 4's per environment.
         n_queries: decision-maker queries q (40).
-        iterations_per_round: MOPPO iterations of one round (st_r).
+        iterations_per_round: MOPPO iterations of one round (st_r; the authors' 10).
+        ep_prune, ep_prune_every, ep_prune_keep: EP pruning (module docstring): on, every 10
+            rounds, keeping 85%.
+        buffer_size, buffer_directions: the population's performance buffers (PGMORL's 2 per
+            direction, 100 directions for m = 2).
         alpha, beta, eta, kappa1: eq. 2's α, translation's β, η and κ1 share (κ2 = 1 − κ1).
         consultation: "ucb" (eq. 2) or "random".
         preference_model: "gp", "ranksvm" (RSMORL) or "linear" (WLMORL).
@@ -70,7 +88,12 @@ class PBMORLConfig(WithMOPPO):
     dense_divisions: int = 20
     seeding_share: float | None = None
     n_queries: int = 40
-    iterations_per_round: int = 1
+    iterations_per_round: int = 10
+    ep_prune: bool = True
+    ep_prune_every: int = 10
+    ep_prune_keep: float = 0.85
+    buffer_size: int = 2
+    buffer_directions: int = 100
     alpha: float = 1.0
     beta: float = 0.1
     eta: float = 0.2
@@ -97,6 +120,10 @@ class PBMORLConfig(WithMOPPO):
             raise ValueError("seeding_scalarization must be 'ws' or 'tch'")
         if self.n_queries < 0 or self.iterations_per_round < 1:
             raise ValueError("n_queries must be >= 0 and iterations_per_round >= 1")
+        if self.ep_prune_every < 1 or not 0 < self.ep_prune_keep <= 1:
+            raise ValueError("need ep_prune_every >= 1 and 0 < ep_prune_keep <= 1")
+        if self.buffer_size < 1 or self.buffer_directions < 1:
+            raise ValueError("need buffer_size >= 1 and buffer_directions >= 1")
         if self.seeding_share is not None and not 0 < self.seeding_share < 1:
             raise ValueError(f"seeding_share must be in (0, 1), got {self.seeding_share}")
         if not (self.alpha >= 0 and self.beta >= 0 and 0 < self.eta <= 1
@@ -151,6 +178,32 @@ class _PreferenceData:
         return np.array([self.queried.get(int(p), 0) for p in policies], dtype=float)
 
 
+@dataclass
+class _Run:
+    """The state of one PBMORL run, shared by its phases (seed, elicit, translate, train)."""
+
+    cfg: PBMORLConfig
+    task_id: str
+    trainer: MOPPO
+    rec: RunRecorder
+    rng: np.random.Generator
+    model: Any
+    population: StoredPopulation
+    bar: Any
+    decision_maker: Any
+    data: _PreferenceData = field(default_factory=_PreferenceData)
+    fitted: bool = False
+    it: int = 0
+    F_now: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))
+    lineage: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=int))
+    next_id: int = 0
+    seen_lo: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    seen_hi: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    with_context: bool = False
+    snapshots: dict[tuple[float, ...], dict] = field(default_factory=dict)
+    measured: dict[tuple[float, ...], dict] = field(default_factory=dict)
+
+
 class PBMORL:
     """The method; see the module docstring."""
 
@@ -163,6 +216,36 @@ class PBMORL:
         cfg.validate()
         if decision_maker is None:
             raise ValueError("PBMORL needs a decision maker (e.g. pbmorl.decision.SimulatedDM)")
+        st, seeding_iters, round_iters, schedule = self._setup(task_id, budget, seed,
+                                                               decision_maker, cfg, progress)
+        try:
+            for s_it in range(seeding_iters):
+                # the policies seeding ends with are the first candidates: the EP starts there
+                self._train(st, offer=s_it == seeding_iters - 1)
+            st.trainer.scalarization = "ws"
+            for r, n_iters in enumerate(round_iters):
+                if self._elicit(st, r, int(schedule[r])):
+                    self._translate(st, r)  # Alg. 1: only when the DM was queried
+                for _ in range(n_iters):
+                    self._train(st, offer=True)
+                if cfg.ep_prune and (r + 1) % cfg.ep_prune_every == 0:
+                    self._prune(st, r)
+            if st.with_context:
+                decision_maker.receive_context(self._context(
+                    task_id, st.trainer, st.rec, st.model if st.fitted else None, st.snapshots,
+                    None, cfg.n_queries, st.measured))
+        except STOPS as err:  # a clean stop keeps everything recorded so far
+            raise st.rec.stopped(err) from err
+        finally:
+            st.bar.close()
+        return st.rec.result()
+
+    def _setup(self, task_id: str, budget: Budget, seed: int, decision_maker: Any,
+               cfg: PBMORLConfig, progress: bool) -> tuple[_Run, int, list[int], np.ndarray]:
+        """Budget to iterations (refusing one with no round), the trainer and the run state.
+        Rounds are ``iterations_per_round`` long; the last also takes the iterations left over,
+        so every policy trains the budget's whole number of iterations, like a one-network
+        method's."""
         spec = envs.task_spec(task_id)
         weights = das_dennis(spec.n_obj, cfg.weight_divisions)
         K = len(weights)
@@ -176,120 +259,128 @@ class PBMORL:
         if rounds < 1:
             raise ValueError(
                 f"PBMORL on {task_id}: budget {total} env steps ({iterations} iterations of "
-                f"{per_iteration} steps) leaves no round after {seeding_iters} seeding "
-                f"iteration(s)")
+                f"{per_iteration} steps) leaves no round of {cfg.iterations_per_round} "
+                f"iteration(s) after {seeding_iters} seeding iteration(s)")
         schedule = query_schedule(cfg.n_queries, rounds)
         if schedule.max(initial=0) > K:
             raise ValueError(
                 f"PBMORL: {cfg.n_queries} queries over {rounds} rounds would need "
                 f"{schedule.max()} queries in one round, more than the {K} policies of a round; "
                 "lower n_queries or raise the budget")
+        round_iters = [cfg.iterations_per_round] * rounds
+        round_iters[-1] += iterations - seeding_iters - rounds * cfg.iterations_per_round
         trainer = MOPPO(task_id, weights,
                         replace(moppo_cfg, scalarization=cfg.seeding_scalarization), seed=seed,
-                        total_iterations=seeding_iters + rounds * cfg.iterations_per_round,
-                        env_options=cfg.env_options)
+                        total_iterations=iterations, env_options=cfg.env_options)
         # the EP keeps points with a negative component (method.md: PGMORL's dropping of them is
         # a defect of the reference code not to reproduce)
         rec = RunRecorder(self.name, task_id, seed, budget, cfg, spec.n_obj)
         rec.extra.update({"seeding_iterations": seeding_iters, "rounds": rounds,
-                          "query_schedule": schedule.tolist(), "predictions": []})
-        rng = np.random.default_rng(np.random.SeedSequence([seed, 7]))
-        data, model = _PreferenceData(), _make_model(cfg, seed)
-        fitted = False
-        bar = tqdm(total=seeding_iters + rounds * cfg.iterations_per_round, disable=not progress,
+                          "last_round_iterations": round_iters[-1],
+                          "query_schedule": schedule.tolist(), "predictions": [],
+                          "ep_pruned": []})
+        bar = tqdm(total=iterations, disable=not progress,
                    desc=f"PBMORL {task_id} seed {seed}", unit="it")
-        it = 0
-        F_now = np.zeros((K, spec.n_obj))
-        lineage = np.arange(K)  # a slot is one policy until a clone overwrites it
-        next_id = K
-        seen_lo = np.full(spec.n_obj, np.inf)
-        seen_hi = np.full(spec.n_obj, -np.inf)
-        with_context = wants_context(decision_maker)
-        snapshots: dict[tuple[float, ...], dict] = {}  # policy of each EP / current vector
-        measured: dict[tuple[float, ...], dict] = {}  # evaluation measures of the same vectors
+        st = _Run(cfg, task_id, trainer, rec, np.random.default_rng(np.random.SeedSequence(
+                      [seed, 7])), _make_model(cfg, seed),
+                  StoredPopulation(spec.n_obj, cfg.buffer_size, cfg.buffer_directions), bar,
+                  decision_maker, F_now=np.zeros((K, spec.n_obj)), lineage=np.arange(K),
+                  next_id=K, seen_lo=np.full(spec.n_obj, np.inf),
+                  seen_hi=np.full(spec.n_obj, -np.inf),
+                  with_context=wants_context(decision_maker))
+        return st, seeding_iters, round_iters, schedule
 
-        def train(offer: bool) -> None:
-            nonlocal it, F_now, seen_lo, seen_hi, snapshots, measured
-            step = trainer.step()
-            rec.train_env_steps += step.train_env_steps
-            rec.record(step.objectives, step.weights, it, step.eval_env_steps, offer=offer,
-                       tags=[{"policy": int(p)} for p in lineage], measures=step.measures)
-            F_now = step.objectives
-            if step.measures:  # the measures of every vector a query may show (Go2)
-                live = {tuple(float(x) for x in F) for F in rec.archive.objectives}
-                measured = {k: v for k, v in measured.items() if k in live}
-                for k in range(trainer.K):
-                    measured[tuple(float(x) for x in F_now[k])] = {
-                        name: float(v[k]) for name, v in step.measures.items()}
-            if with_context:  # keep the snapshot of every policy a query or the EP may show
-                live = {tuple(float(x) for x in F) for F in rec.archive.objectives}
-                snapshots = {k: v for k, v in snapshots.items() if k in live}
-                for k in range(trainer.K):
-                    snapshots[tuple(float(x) for x in F_now[k])] = trainer.snapshot(k)
-            seen_lo = np.minimum(seen_lo, F_now.min(axis=0))
-            seen_hi = np.maximum(seen_hi, F_now.max(axis=0))
-            it += 1
-            bar.update(1)
-            bar.set_postfix(env_steps=rec.train_env_steps, queries=len(rec.queries),
-                            ep=len(rec.archive))
+    @staticmethod
+    def _train(st: _Run, offer: bool) -> None:
+        """One MOPPO iteration of every slot: record it, offer it to the EP (``offer``) and to
+        the population, keep what queries may show."""
+        trainer, rec = st.trainer, st.rec
+        step = trainer.step()
+        rec.train_env_steps += step.train_env_steps
+        rec.record(step.objectives, step.weights, st.it, step.eval_env_steps, offer=offer,
+                   tags=[{"policy": int(p)} for p in st.lineage], measures=step.measures)
+        st.F_now = step.objectives
+        st.population.offer(trainer, st.F_now, st.lineage)
+        if step.measures or st.with_context:
+            live = {tuple(float(x) for x in F) for F in rec.archive.objectives}
+            keys = [tuple(float(x) for x in st.F_now[k]) for k in range(trainer.K)]
+        if step.measures:  # the measures of every vector a query may show (Go2)
+            st.measured = {k: v for k, v in st.measured.items() if k in live}
+            for k, key in enumerate(keys):
+                st.measured[key] = {name: float(v[k]) for name, v in step.measures.items()}
+        if st.with_context:  # keep the snapshot of every policy a query or the EP may show
+            st.snapshots = {k: v for k, v in st.snapshots.items() if k in live}
+            for k, key in enumerate(keys):
+                st.snapshots[key] = trainer.snapshot(k)
+        st.seen_lo = np.minimum(st.seen_lo, st.F_now.min(axis=0))
+        st.seen_hi = np.maximum(st.seen_hi, st.F_now.max(axis=0))
+        st.it += 1
+        st.bar.update(1)
+        st.bar.set_postfix(env_steps=rec.train_env_steps, queries=len(rec.queries),
+                           ep=len(rec.archive), population=len(st.population))
 
-        try:
-            for s_it in range(seeding_iters):
-                # the policies seeding ends with are the first candidates: the EP starts there
-                train(offer=s_it == seeding_iters - 1)
-            trainer.scalarization = "ws"
-            for r in range(rounds):
-                cand_F = np.concatenate([F_now, rec.archive.objectives])
-                cand_id = np.concatenate([lineage, [t["policy"] for t in rec.archive.tags]])
-                _, first = np.unique(cand_F, axis=0, return_index=True)
-                keep = np.sort(first)  # deduplicated by vector, the round's policies first
-                cand_F, cand_id = cand_F[keep], cand_id[keep].astype(int)
-                asked = 0
-                for _ in range(int(schedule[r])):
-                    if len(cand_F) < 2:
-                        break
-                    if cfg.consultation == "random" or not fitted:
-                        i, j = random_pair(len(cand_F), rng)
-                    else:
-                        mean, var = model.predict(cand_F)
-                        i, j = select_pair(mean, var, data.counts(cand_id), len(rec.queries),
-                                           cfg.alpha)
-                    if with_context:
-                        decision_maker.receive_context(self._context(
-                            task_id, trainer, rec, model if fitted else None, snapshots,
-                            (cand_F[i], cand_F[j]), cfg.n_queries, measured))
-                    answer = ask(decision_maker, cand_F[i], cand_F[j])
-                    data.add(cand_F[i], cand_F[j], int(answer), cand_id[i], cand_id[j])
-                    rec.queries.append({"round": r, "env_steps": rec.train_env_steps,
-                                        "pair": [cand_F[i].tolist(), cand_F[j].tolist()],
-                                        "policies": [int(cand_id[i]), int(cand_id[j])],
-                                        "answer": int(answer)})
-                    model.fit(np.array(data.X), np.array(data.comparisons),
-                              bounds=(seen_lo, seen_hi))
-                    fitted = True
-                    asked += 1
-                if asked:  # Alg. 1: elicitation (with translation) only when the DM is queried
-                    mean, var = model.predict(F_now)
-                    rec.extra["predictions"].append({
-                        "round": r, "env_steps": rec.train_env_steps,
-                        "objectives": F_now.tolist(), "mean": mean.tolist(),
-                        "var": var.tolist()})
-                    tasks = translate(mean, var, trainer.weights.copy(), cfg.beta, cfg.kappa1,
-                                      cfg.eta, cfg.dense_divisions, rng)
-                    for slot in self._apply(trainer, tasks):
-                        lineage[slot] = next_id
-                        next_id += 1
-                for _ in range(cfg.iterations_per_round):
-                    train(offer=True)
-            if with_context:
-                decision_maker.receive_context(self._context(
-                    task_id, trainer, rec, model if fitted else None, snapshots, None,
-                    cfg.n_queries, measured))
-        except STOPS as err:  # a clean stop keeps everything recorded so far
-            raise rec.stopped(err) from err
-        finally:
-            bar.close()
-        return rec.result()
+    def _elicit(self, st: _Run, r: int, n_queries: int) -> int:
+        """Round r's queries on the round's policies plus the EP; returns how many were asked."""
+        cfg, rec = st.cfg, st.rec
+        cand_F = np.concatenate([st.F_now, rec.archive.objectives])
+        cand_id = np.concatenate([st.lineage, [t["policy"] for t in rec.archive.tags]])
+        _, first = np.unique(cand_F, axis=0, return_index=True)
+        keep = np.sort(first)  # deduplicated by vector, the round's policies first
+        cand_F, cand_id = cand_F[keep], cand_id[keep].astype(int)
+        asked = 0
+        for _ in range(n_queries):
+            if len(cand_F) < 2:
+                break
+            if cfg.consultation == "random" or not st.fitted:
+                i, j = random_pair(len(cand_F), st.rng)
+            else:
+                mean, var = st.model.predict(cand_F)
+                i, j = select_pair(mean, var, st.data.counts(cand_id), len(rec.queries),
+                                   cfg.alpha)
+            if st.with_context:
+                st.decision_maker.receive_context(self._context(
+                    st.task_id, st.trainer, rec, st.model if st.fitted else None, st.snapshots,
+                    (cand_F[i], cand_F[j]), cfg.n_queries, st.measured))
+            answer = ask(st.decision_maker, cand_F[i], cand_F[j])
+            st.data.add(cand_F[i], cand_F[j], int(answer), cand_id[i], cand_id[j])
+            rec.queries.append({"round": r, "env_steps": rec.train_env_steps,
+                                "pair": [cand_F[i].tolist(), cand_F[j].tolist()],
+                                "policies": [int(cand_id[i]), int(cand_id[j])],
+                                "answer": int(answer)})
+            st.model.fit(np.array(st.data.X), np.array(st.data.comparisons),
+                         bounds=(st.seen_lo, st.seen_hi))
+            st.fitted = True
+            asked += 1
+        return asked
+
+    @staticmethod
+    def _translate(st: _Run, r: int) -> None:
+        """§3.2.3 over the population Π_c: the next K tasks, restored into the slots."""
+        cfg, trainer = st.cfg, st.trainer
+        cands = st.population.candidates(trainer, st.F_now, st.lineage)
+        F_c = np.array([c.objectives for c in cands])
+        mean, var = st.model.predict(F_c)
+        tasks = translate(mean, var, np.array([c.weight for c in cands]), cfg.beta, cfg.kappa1,
+                          cfg.eta, cfg.dense_divisions, st.rng, n_tasks=trainer.K)
+        st.rec.extra["predictions"].append({
+            "round": r, "env_steps": st.rec.train_env_steps, "objectives": F_c.tolist(),
+            "mean": np.asarray(mean).tolist(), "var": np.asarray(var).tolist(),
+            "policies": [c.policy for c in cands],
+            "tasks": [{"source": t.source, "kind": t.kind, "weight": t.weight.tolist()}
+                      for t in tasks]})
+        st.next_id = st.population.apply(trainer, tasks, cands, st.lineage, st.next_id)
+
+    @staticmethod
+    def _prune(st: _Run, r: int) -> None:
+        """The authors' EP pruning by the model's mean (module docstring)."""
+        archive = st.rec.archive
+        if not st.fitted or len(archive) == 0:
+            return
+        mean, _ = st.model.predict(archive.objectives)
+        keep = prune_by_utility(np.asarray(mean, dtype=float), st.cfg.ep_prune_keep)
+        st.rec.extra["ep_pruned"].append({"round": r, "before": len(archive),
+                                          "after": len(keep)})
+        archive.retain(keep)
 
     @staticmethod
     def _context(task_id: str, trainer: MOPPO, rec: RunRecorder, model: Any,
@@ -311,16 +402,3 @@ class PBMORL:
             snapshots={k: snapshots[k] for k in keys if k in snapshots},
             measures={k: dict(measured[k]) for k in keys if measured and k in measured},
             obs_clip=float(trainer.cfg.obs_clip), norm_eps=float(trainer.cfg.norm_eps))
-
-    @staticmethod
-    def _apply(trainer: MOPPO, tasks: list) -> list[int]:
-        """Exploitation tasks keep their slots; exploration tasks overwrite the others. Returns
-        the overwritten slots (each now holds a new policy)."""
-        keep = {t.source for t in tasks if t.kind == "exploit"}
-        free = [k for k in range(trainer.K) if k not in keep]
-        used = []
-        for task, slot in zip([t for t in tasks if t.kind == "explore"], free, strict=False):
-            trainer.clone(task.source, slot)
-            trainer.set_weight(slot, task.weight)
-            used.append(slot)
-        return used

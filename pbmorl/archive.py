@@ -11,7 +11,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-__all__ = ["nondominated_mask", "ParetoArchive"]
+__all__ = ["nondominated_mask", "ParetoArchive", "prune_by_utility"]
 
 
 def nondominated_mask(F: np.ndarray) -> np.ndarray:
@@ -29,6 +29,25 @@ def nondominated_mask(F: np.ndarray) -> np.ndarray:
     gt = (F[:, None, :] > F[None, :, :]).any(axis=2)
     dominated = (ge & gt).any(axis=0)  # some i dominates j
     return ~dominated
+
+
+def prune_by_utility(mean: np.ndarray, keep_share: float = 0.85) -> np.ndarray:
+    """Indices of the EP members to keep, best first: the authors' pruning (``morl/pbmorl.py``,
+    every 10 rounds) takes members in decreasing predicted utility ``mean`` (n,) until
+    ceil(keep_share·n) are kept, stopping at the first negative mean. Unlike the authors' loop,
+    which can empty the EP when every mean is negative, the best member is always kept."""
+    mean = np.asarray(mean, dtype=np.float64)
+    if mean.ndim != 1:
+        raise ValueError(f"mean must be (n,), got shape {mean.shape}")
+    if not 0.0 < keep_share <= 1.0:
+        raise ValueError(f"keep_share must be in (0, 1], got {keep_share}")
+    target = int(np.ceil(keep_share * len(mean) - 1e-9))
+    keep: list[int] = []
+    for i in np.argsort(-mean, kind="stable"):
+        if len(keep) >= target or (keep and mean[i] < 0):
+            break
+        keep.append(int(i))
+    return np.array(keep, dtype=int)
 
 
 @dataclass
@@ -52,6 +71,13 @@ class ParetoArchive:
 
     def __len__(self) -> int:
         return len(self.objectives)
+
+    def retain(self, indices: np.ndarray) -> None:
+        """Keep only the members at ``indices`` (in archive order)."""
+        idx = np.sort(np.asarray(indices, dtype=int))
+        self.objectives = self.objectives[idx]
+        self.weights = self.weights[idx]
+        self.tags = [self.tags[i] for i in idx]
 
     def offer(self, F: np.ndarray, weights: np.ndarray,
               tags: list[dict] | None = None) -> np.ndarray:

@@ -3,33 +3,78 @@
 - ``paper``: the paper's Table 4: 8×10^6 training env steps on MuJoCo (m = 2 and 3), 4×10^6 on
   MMSD, 40 decision-maker queries, seeding 5% (MuJoCo) or 1% (MMSD) of the budget, 6 or 21
   subtasks, PGMORL's MOPPO settings per task; 10 seeds. For a cluster (``--executor ray``).
-- ``small``: what one 2-core machine finishes in a few hours per table: 5×10^5 env steps on
-  MuJoCo (1/16 of the paper's) and 2×10^5 on MMSD (1/20), 40 queries, 3 seeds, and MOPPO rollouts
+- ``small``: what one 2-core machine finishes in a day per table: 5×10^5 env steps per policy on
+  MuJoCo (1/16 of the paper's) and 2×10^5 on MMSD (1/20), 40 queries, 5 seeds (with 3 a two-sided
+  rank-sum test cannot reach p < 0.05; with 5 it can), and MOPPO rollouts
   of 512 steps per copy instead of 2048 on MuJoCo, so that the short budget still allows the
   query rounds that 40 queries need (at most one query per policy and round).
-- ``smoke``: what CI runs, the whole of Table 6 in minutes: a few MOPPO iterations of tiny
-  batches, 2 queries, 1 seed. Its numbers check the pipeline, not the method.
+- ``smoke``: what CI runs, the whole of Table 6 in minutes: 8 MOPPO iterations of tiny batches
+  per policy, PBMORL rounds of 2 iterations, 2 queries, 1 seed. Its numbers check the pipeline,
+  not the method.
 
 The Go2 (Tables 1, 5, 13–15; columns ``go2`` and ``go2_5obj``) has no budget in the paper. Ours:
-``paper`` 8×10^6 env steps (MuJoCo's) with the Go2's MOPPO defaults (8 copies × 1024 steps per
-task, 5 test runs per evaluation); ``small`` 1×10^6 for Go2-v0 and 2×10^6 for the 15 policies of
-Go2-5obj-v0, 1 seed, 8 × 512-step rollouts and 2 test runs per evaluation (what one machine
-finishes in an afternoon; far below what a quadruped needs to learn a gait); ``smoke`` a few
-tiny iterations with 1 test run.
+``paper`` 8×10^6 env steps per policy (MuJoCo's) with the Go2's MOPPO defaults (8 copies × 1024
+steps per task, 5 test runs per evaluation); ``small`` 1×10^6 per policy for Go2-v0 and for each of
+the 15 policies of Go2-5obj-v0, 1 seed, 8 × 512-step rollouts and 2 test runs per evaluation (far
+below what a quadruped needs to learn a gait); ``smoke`` a few tiny iterations with 1 test run.
 
 Everything else (seeding share, subtask counts, algorithm hyperparameters) is the algorithms'
-defaults. The budget counts training env steps of all policies together (method.md, "Budget");
-evaluation steps are counted separately and not charged.
+defaults. Evaluation steps are counted separately and not charged.
+
+**Protocols** (method.md "Budget", corrected 2026-12-17). A budget's env steps are B, read by one
+of two protocols (:data:`PROTOCOLS`):
+
+- ``paper`` (the default of every replication table): every policy trained in parallel is
+  charged B, as the authors' code (built on PGMORL's, which counts steps per task) does. A method
+  with K parallel policies (PBMORL and its variants, RA, PGMORL, META-MORL's meta-training tasks,
+  MOIA's population) spends K × B in total; a one-network method (MOMPO, MORAL, MORL-Adaptation,
+  PD-MORL, scalarised PPO) spends B. Runs get ``Budget(B, per_task=True)``.
+- ``equal-compute``: every method spends the same total B, whatever its K (the suite's second
+  view, which the paper does not have). Runs get ``Budget(B)``; records live under
+  ``results/runs/<budget>-equal-compute/`` and tables under ``results/<budget>-equal-compute/``.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import envs
+from pbmorl.interface import Budget
 
-__all__ = ["BudgetLevel", "BUDGETS", "get_budget", "setting_of"]
+__all__ = ["BudgetLevel", "BUDGETS", "get_budget", "setting_of", "PROTOCOLS", "check_protocol",
+           "protocol_budget", "folder_name", "protocol_summary"]
+
+PROTOCOLS = ("paper", "equal-compute")
+_PROTOCOL_TEXT = {
+    "paper": "the paper's: every policy trained in parallel is charged B (K parallel policies "
+             "spend K × B in total, one network B)",
+    "equal-compute": "equal compute: every method spends the same total B, whatever its number "
+                     "of parallel policies K",
+}
+
+
+def check_protocol(protocol: str) -> str:
+    """``protocol`` if it is one of :data:`PROTOCOLS`, else a ValueError listing them."""
+    if protocol not in PROTOCOLS:
+        raise ValueError(f"unknown protocol {protocol!r}; known: {', '.join(PROTOCOLS)}")
+    return protocol
+
+
+def protocol_budget(env_steps: int, protocol: str) -> Budget:
+    """The :class:`~pbmorl.interface.Budget` a run of B = ``env_steps`` gets under ``protocol``."""
+    return Budget(int(env_steps), per_task=check_protocol(protocol) == "paper")
+
+
+def folder_name(budget: str, protocol: str) -> str:
+    """The records' and outputs' folder name of a budget under a protocol: ``small`` under
+    ``paper``, ``small-equal-compute`` under ``equal-compute``."""
+    return budget if check_protocol(protocol) == "paper" else f"{budget}-{protocol}"
+
+
+def protocol_summary(protocol: str) -> str:
+    """One line saying what ``protocol`` charges."""
+    return f"protocol {check_protocol(protocol)}: {_PROTOCOL_TEXT[protocol]}"
 
 
 def setting_of(task_id: str) -> str:
@@ -49,12 +94,15 @@ class BudgetLevel:
 
     Attributes:
         name: ``smoke``, ``small`` or ``paper``.
-        env_steps: training env steps of a run, per Table 4 column (:func:`setting_of`).
+        env_steps: B, training env steps per policy (``paper`` protocol) or per run
+            (``equal-compute``), per Table 4 column (:func:`setting_of`).
         n_queries: decision-maker queries of the query-based methods (PBMORL, MORAL).
         seeds: default number of seeds (0 … seeds − 1).
         moppo: MOPPO overrides per Table 4 column, applied to every MOPPO-based algorithm.
         overrides: further config overrides per algorithm (e.g. MORAL's posterior samples).
         description: one line printed with every output.
+        protocol: how B is charged, ``"paper"`` or ``"equal-compute"`` (module docstring);
+            :meth:`with_protocol` gives the same budget under the other.
     """
 
     name: str
@@ -64,6 +112,19 @@ class BudgetLevel:
     moppo: dict[str, dict[str, Any]] = field(default_factory=dict)
     overrides: dict[str, dict[str, Any]] = field(default_factory=dict)
     description: str = ""
+    protocol: str = "paper"
+
+    def __post_init__(self) -> None:
+        check_protocol(self.protocol)
+
+    def with_protocol(self, protocol: str) -> BudgetLevel:
+        """This budget under ``protocol``."""
+        return replace(self, protocol=check_protocol(protocol))
+
+    @property
+    def folder(self) -> str:
+        """The folder name of its records and outputs (:func:`folder_name`)."""
+        return folder_name(self.name, self.protocol)
 
     def steps(self, task_id: str) -> int:
         return self.env_steps[setting_of(task_id)]
@@ -75,8 +136,8 @@ class BudgetLevel:
         """A line for outputs: the steps per column, queries, seeds and MOPPO overrides."""
         steps = ", ".join(f"{k} {v:,}" for k, v in self.env_steps.items())
         moppo = "; ".join(f"{k}: {v}" for k, v in self.moppo.items()) or "task defaults"
-        return (f"budget {self.name}: env steps per run ({steps}); {self.n_queries} queries; "
-                f"{self.seeds} seed(s); MOPPO overrides: {moppo}")
+        return (f"budget {self.name}: B = env steps ({steps}); {protocol_summary(self.protocol)}; "
+                f"{self.n_queries} queries; {self.seeds} seed(s); MOPPO overrides: {moppo}")
 
 
 _SMOKE_MUJOCO = {"num_envs": 2, "num_steps": 64, "num_minibatches": 4, "update_epochs": 1,
@@ -89,22 +150,23 @@ _SMALL_GO2 = {"num_steps": 512, "eval_episodes": 2, "torch_threads": 1}
 
 BUDGETS: dict[str, BudgetLevel] = {
     "smoke": BudgetLevel(
-        "smoke", {"mujoco2": 3_000, "mujoco3": 8_100, "mmsd": 8_100, "go2": 4_608,
-                  "go2_5obj": 7_680}, n_queries=2, seeds=1,
+        "smoke", {"mujoco2": 1_024, "mujoco3": 1_024, "mmsd": 1_024, "go2": 1_024,
+                  "go2_5obj": 1_024}, n_queries=2, seeds=1,
         moppo={"mujoco2": _SMOKE_MUJOCO, "mujoco3": _SMOKE_MUJOCO, "mmsd": _SMOKE_MMSD,
                "go2": _SMOKE_GO2, "go2_5obj": _SMOKE_GO2},
-        overrides={"MORAL": {"n_samples": 200, "warmup": 50},
+        overrides={"PBMORL": {"iterations_per_round": 2},
+                   "MORAL": {"n_samples": 200, "warmup": 50},
                    "MOIA": {"n_archive": 20, "n_active": 4, "n_clones": 8},
                    "PD-MORL": {"batch_size": 64, "hidden": 64, "learning_starts": 300,
                                "prerun_share": 0.5, "eval_every": 10**9}},
         description="CI: checks the pipeline end to end, not the method"),
     "small": BudgetLevel(
         "small", {"mujoco2": 500_000, "mujoco3": 500_000, "mmsd": 200_000, "go2": 1_000_000,
-                  "go2_5obj": 2_000_000}, n_queries=40,
-        seeds=3, moppo={"mujoco2": {"num_steps": 512, **_ONE_THREAD},
+                  "go2_5obj": 1_000_000}, n_queries=40,
+        seeds=5, moppo={"mujoco2": {"num_steps": 512, **_ONE_THREAD},
                         "mujoco3": {"num_steps": 512, **_ONE_THREAD}, "mmsd": _ONE_THREAD,
                         "go2": _SMALL_GO2, "go2_5obj": _SMALL_GO2},
-        description="one 2-core machine, a few hours per table"),
+        description="one 2-core machine, about a day per table"),
     "paper": BudgetLevel(
         "paper", {"mujoco2": 8_000_000, "mujoco3": 8_000_000, "mmsd": 4_000_000,
                   "go2": 8_000_000, "go2_5obj": 8_000_000},

@@ -1,11 +1,12 @@
 """The command line every table and figure module shares:
 
-    python -m reproduce.<name> [--budget smoke|small|paper] [--seeds K] [--executor local|ray]
-                               [--workers N] [--address ADDR] [--only TASK ...]
+    python -m reproduce.<name> [--budget smoke|small|paper] [--protocol paper|equal-compute]
+                               [--seeds K] [--executor local|ray] [--workers N]
+                               [--address ADDR] [--only TASK ...]
 
 It runs the experiment's grid through the runner (finished runs are loaded from their records,
 missing ones run; an interrupted grid resumes on the next call), scores the output sets and
-writes under ``results/<budget>/``.
+writes under ``results/<budget>/`` (``results/<budget>-equal-compute/`` under that protocol).
 """
 
 from __future__ import annotations
@@ -21,7 +22,8 @@ import pandas as pd
 
 from pbmorl.interface import RunResult
 from reproduce import paper as paper_mod
-from reproduce.budgets import BUDGETS, BudgetLevel, get_budget
+from reproduce import registry
+from reproduce.budgets import BUDGETS, PROTOCOLS, BudgetLevel, get_budget
 from reproduce.experiments import Experiment
 from reproduce.runner import RECORD_ROOT, RecordStore, RunSpec, run_grid
 from reproduce.tables import score, sign_checks, summarise, to_latex, to_markdown
@@ -35,9 +37,10 @@ class Context:
 
     def __init__(self, exp: Experiment, budget: BudgetLevel, seeds: list[int],
                  results: dict[RunSpec, RunResult], out: str, command: str,
-                 only: list[str] | None, total: int | None = None, complete: bool = False
-                 ) -> None:
+                 only: list[str] | None, total: int | None = None, complete: bool = False,
+                 runs: str = RECORD_ROOT) -> None:
         self.exp, self.budget, self.seeds, self.results = exp, budget, seeds, results
+        self.runs = runs
         self.out, self.command, self.only, self.total = out, command, only, total
         # every run of the whole grid (no --only, no --no-run) finished: the outputs written
         # to ``out`` supersede any partial ones in ``out/partial/`` (:func:`retire_partial`)
@@ -46,11 +49,27 @@ class Context:
     def header(self) -> list[str]:
         lines = [f"Command: `{self.command}`", "", f"Budget: {self.budget.summary()}. "
                  f"{self.budget.description}.", "", f"Seeds: {self.seeds}. Runs: "
-                 f"{len(self.results)} records under `{RECORD_ROOT}/{self.budget.name}/`."]
+                 f"{len(self.results)} records under `{self.runs}/{self.budget.folder}/`.", "",
+                 column_costs(self.results)]
         if self.total is not None and self.total > len(self.results):
             lines += ["", f"**Partial**: {len(self.results)} of {self.total} runs of the grid are "
                       "finished; rows without runs are missing and means cover the seeds done."]
         return lines
+
+
+def column_costs(results: dict[RunSpec, RunResult]) -> str:
+    """A line with each column's K (policies trained in parallel) and training env steps per run
+    (mean over its records, per task setting), as the records measured them."""
+    per: dict[tuple[str, int, int], list[int]] = {}
+    for spec, result in results.items():
+        k = registry.parallel_policies(spec.algorithm, spec.task_id, spec.config)
+        per.setdefault((spec.algorithm, k, spec.env_steps), []).append(result.train_env_steps)
+    if not per:
+        return "Training per column: no records."
+    parts = [f"{alg} K = {k}, B = {b:,}: {round(sum(v) / len(v)):,}"
+             for (alg, k, b), v in sorted(per.items())]
+    return ("Training per column (K policies in parallel, per-policy budget B: mean training env "
+            "steps per run in the records): " + "; ".join(parts) + ".")
 
 
 def add_grid_arguments(parser: argparse.ArgumentParser, seeds_help: str, only_help: str) -> None:
@@ -58,6 +77,9 @@ def add_grid_arguments(parser: argparse.ArgumentParser, seeds_help: str, only_he
     parser.add_argument("--budget", default="small", choices=list(BUDGETS),
                         help="smoke (CI, minutes), small (one machine, hours; default) or "
                              "paper (Table 4, a cluster)")
+    parser.add_argument("--protocol", default="paper", choices=list(PROTOCOLS),
+                        help="paper (default: every policy trained in parallel gets the budget "
+                             "B) or equal-compute (every method gets the same total B)")
     parser.add_argument("--seeds", type=int, default=None, help=seeds_help)
     parser.add_argument("--executor", default="local", choices=["local", "ray"])
     parser.add_argument("--workers", type=int, default=None,
@@ -65,7 +87,8 @@ def add_grid_arguments(parser: argparse.ArgumentParser, seeds_help: str, only_he
     parser.add_argument("--address", default=None, help="Ray cluster address (--executor ray)")
     parser.add_argument("--only", nargs="+", default=None, metavar="TASK", help=only_help)
     parser.add_argument("--runs", default=RECORD_ROOT, help="record folder (results/runs)")
-    parser.add_argument("--out", default=None, help="output folder (results/<budget>)")
+    parser.add_argument("--out", default=None,
+                        help="output folder (results/<budget>, or results/<budget>-equal-compute)")
     parser.add_argument("--no-progress", action="store_true")
     parser.add_argument("--no-run", action="store_true",
                         help="run nothing: tabulate the finished records only (a partial grid's "
@@ -105,7 +128,7 @@ def parse(exp: Experiment, argv: Sequence[str] | None, what: str) -> argparse.Na
 def run_experiment(exp: Experiment, argv: Sequence[str] | None, what: str) -> Context:
     """Parse the command line and run (or load) the experiment's grid."""
     args = parse(exp, argv, what)
-    budget = get_budget(args.budget)
+    budget = get_budget(args.budget).with_protocol(args.protocol)
     seeds = list(range(args.seeds if args.seeds is not None else budget.seeds))
     specs = exp.specs(budget, seeds, args.only)
     words = list(sys.argv[1:] if argv is None else argv)
@@ -113,14 +136,15 @@ def run_experiment(exp: Experiment, argv: Sequence[str] | None, what: str) -> Co
     print(f"{exp.name}: {len(specs)} runs; {budget.summary()}", flush=True)
     results = run_or_load(specs, args)
     done = {s: r for s, r in zip(specs, results, strict=True) if r is not None}
-    out = args.out or os.path.join("results", budget.name)
+    out = args.out or os.path.join("results", budget.folder)
     if args.no_run:
         out = os.path.join(out, "partial")
         print(f"{exp.name}: {len(done)} of {len(specs)} runs finished; tabulating those",
               flush=True)
     os.makedirs(out, exist_ok=True)
     complete = not args.no_run and not args.only and len(done) == len(specs)
-    return Context(exp, budget, seeds, done, out, command, args.only, len(specs), complete)
+    return Context(exp, budget, seeds, done, out, command, args.only, len(specs), complete,
+                   args.runs)
 
 
 def retire_partial(out: str, name: str) -> list[str]:

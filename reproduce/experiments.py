@@ -126,7 +126,7 @@ def budget_spec(algorithm: str, task_id: str, preference: str, seed: int, budget
     if algorithm in registry.A_POSTERIORI:
         preference = registry.NO_PREFERENCE
     return RunSpec(algorithm, task_id, preference, seed, budget.name, budget.steps(task_id),
-                   config)
+                   config, budget.protocol)
 
 
 def _pbmorl(label: str = "PBMORL", paper_label: str | None = None,

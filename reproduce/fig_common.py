@@ -19,7 +19,10 @@ def fig_main(name: str, grid: str, what: str, draw: Callable[[Context], plt.Figu
     exp = get_experiment(grid)
     ctx = run_experiment(exp, argv, f"{what} (prog: reproduce.{name})")
     fig = draw(ctx)
-    fig.text(0.01, 0.005, ctx.command.replace(f"reproduce.{grid}", f"reproduce.{name}"),
+    b = ctx.budget
+    fig.text(0.01, 0.005, ctx.command.replace(f"reproduce.{grid}", f"reproduce.{name}")
+             + f"  |  budget {b.name}, protocol {b.protocol}, B = "
+             + ", ".join(f"{k} {v:,}" for k, v in b.env_steps.items()),
              fontsize=5, color="gray")
     save(fig, ctx.out, name)
     if ctx.complete:

@@ -21,7 +21,7 @@ import os
 import shlex
 import sys
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
@@ -29,8 +29,14 @@ import pandas as pd
 
 from pbmorl.interface import RunResult
 from reproduce import paper as paper_mod
-from reproduce.budgets import BudgetLevel, get_budget
-from reproduce.cli import add_grid_arguments, parse_checked, retire_partial, run_or_load
+from reproduce.budgets import BudgetLevel, get_budget, protocol_summary
+from reproduce.cli import (
+    add_grid_arguments,
+    column_costs,
+    parse_checked,
+    retire_partial,
+    run_or_load,
+)
 from reproduce.figures import save
 from reproduce.go2_experiments import Go2Experiment, Go2Row, go2_seeds
 from reproduce.runner import RECORD_ROOT, RunSpec
@@ -55,15 +61,19 @@ class Go2Context:
     total: int
     skipped: bool = False  # --only named other tasks: nothing ran, nothing is written
     complete: bool = False  # every run finished (not --no-run): supersedes out/partial/
+    runs: str = RECORD_ROOT  # the records folder used
+    specs: dict[RunSpec, RunResult | None] = field(default_factory=dict)  # each run's record
 
     def header(self) -> list[str]:
         b, task = self.budget, self.exp.task_id
-        lines = [f"Command: `{self.command}`", "", f"Budget: {b.name}: {b.steps(task):,} training "
-                 f"env steps per run; {b.n_queries} queries (PBMORL); MOPPO overrides: "
-                 f"{b.moppo_for(task) or 'task defaults'}. {b.description}.", "",
+        lines = [f"Command: `{self.command}`", "", f"Budget: {b.name}: B = {b.steps(task):,} "
+                 f"training env steps; {protocol_summary(b.protocol)}; {b.n_queries} queries "
+                 f"(PBMORL); MOPPO overrides: {b.moppo_for(task) or 'task defaults'}. "
+                 f"{b.description}.", "",
                  f"Task: {task}. Seeds: "
                  f"{self.seeds}. Runs: {len(self.results)} records under "
-                 f"`{RECORD_ROOT}/{self.budget.name}/`."]
+                 f"`{self.runs}/{self.budget.folder}/`.", "",
+                 column_costs({s: r for s, r in self.specs.items() if r is not None})]
         if self.total > len(self.results):
             lines += ["", f"**Partial**: {len(self.results)} of {self.total} runs finished; rows "
                       "without runs are missing and means cover the seeds done."]
@@ -87,8 +97,8 @@ def _parse(exp: Go2Experiment, argv: Sequence[str] | None) -> argparse.Namespace
 def run_go2(exp: Go2Experiment, argv: Sequence[str] | None) -> Go2Context:
     """Parse the command line and run (or load) the experiment's grid."""
     args = _parse(exp, argv)
-    budget = get_budget(args.budget)
-    out = args.out or os.path.join("results", budget.name)
+    budget = get_budget(args.budget).with_protocol(args.protocol)
+    out = args.out or os.path.join("results", budget.folder)
     if args.only and exp.task_id not in args.only:
         print(f"{exp.name}: skipped ({exp.task_id} is not in --only)", flush=True)
         return Go2Context(exp, budget, [], {}, out, "", 0, skipped=True)
@@ -104,7 +114,8 @@ def run_go2(exp: Go2Experiment, argv: Sequence[str] | None) -> Go2Context:
         out = os.path.join(out, "partial")
     os.makedirs(out, exist_ok=True)
     complete = not args.no_run and len(done) == len(cells)
-    return Go2Context(exp, budget, seeds, done, out, command, len(cells), complete=complete)
+    return Go2Context(exp, budget, seeds, done, out, command, len(cells), complete=complete,
+                      runs=args.runs, specs=dict(zip(specs, results, strict=True)))
 
 
 # ---------------------------------------------------------------------------- scoring
@@ -282,7 +293,9 @@ def go2_fig_main(exp: Go2Experiment, draw: Callable[[Go2Context], Any],
     if ctx.skipped:
         return 0
     fig = draw(ctx)
-    fig.text(0.01, 0.005, ctx.command, fontsize=5, color="gray")
+    fig.text(0.01, 0.005, f"{ctx.command}  |  budget {ctx.budget.name}, protocol "
+             f"{ctx.budget.protocol}, B = {ctx.budget.steps(ctx.exp.task_id):,} per policy",
+             fontsize=5, color="gray")
     save(fig, ctx.out, exp.name)
     if ctx.complete:
         retire_partial(ctx.out, exp.name)

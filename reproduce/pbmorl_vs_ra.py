@@ -1,13 +1,14 @@
 """The paper's central claim measured: PBMORL against RA (``python -m reproduce.pbmorl_vs_ra``).
 
 On MO-Swimmer-v2 and MO-HalfCheetah-v2, for a simulated decision maker preferring each
-objective in turn, 3 seeds, 10^6 training env steps in total per run (the paper uses 8×10^6):
-PBMORL's ε* and ε̄ (eq. 15, in thousands as the paper reports) against RA's at the same budget
-and seeds. RA uses no decision maker, so one RA run per (task, seed) is scored for both
-preferences. Each run is stored as a RunResult JSON under ``results/pbmorl_vs_ra/runs/`` when it
-finishes (rerunning skips finished runs); the table (CSV and Markdown, with the paper's Tables
-6 and 7 values beside ours and a two-sided rank-sum p-value) and the fronts figure are rebuilt
-from the stored runs.
+objective in turn, 3 seeds, 10^6 training env steps in total per run (the paper uses 8×10^6 per
+policy): both methods train the same K = 6 policies, so the total and the per-policy reading
+(reproduce.budgets, protocols) give them the same steps per policy here. PBMORL's ε* and ε̄
+(eq. 15, in thousands as the paper reports) against RA's at the same budget and seeds. RA uses
+no decision maker, so one RA run per (task, seed) is scored for both preferences. Each run is
+stored as a RunResult JSON under ``results/pbmorl_vs_ra/runs/`` when it finishes (rerunning skips
+finished runs); the table (CSV and Markdown, with the paper's Tables 6 and 7 values beside ours
+and a two-sided rank-sum p-value) and the fronts figure are rebuilt from the stored runs.
 """
 
 from __future__ import annotations

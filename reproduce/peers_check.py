@@ -4,8 +4,10 @@
 Every algorithm runs with its default configuration at the same small budget and seeds, with a
 simulated decision maker preferring one objective (a-priori methods read its weights; RA, PGMORL,
 PD-MORL and MOIA ignore it); ε* and ε̄ of each output set (in thousands for MuJoCo) are tabulated
-beside the paper's ε* for PBMORL and the peer (Tables 6–8, at Table 4's budget). Each run is
-stored under ``<out>/runs/`` and skipped when present.
+beside the paper's ε* for PBMORL and the peer (Tables 6–8, at Table 4's budget). ``--env-steps``
+is B, read by ``--protocol`` (reproduce.budgets): ``paper`` (default) charges every policy
+trained in parallel B, ``equal-compute`` gives every method B in all. Each run is stored under
+``<out>/runs/`` and skipped when present.
 """
 
 from __future__ import annotations
@@ -29,9 +31,10 @@ from baselines.pgmorl import PGMORL
 from baselines.ra import RA
 from pbmorl.algorithm import PBMORL
 from pbmorl.decision import SimulatedDM, prefers_objective
-from pbmorl.interface import Budget, RunResult
+from pbmorl.interface import RunResult
 from pbmorl.metrics import eps_bar, eps_star
 from reproduce import registry
+from reproduce.budgets import PROTOCOLS, protocol_budget
 
 __all__ = ["main"]
 
@@ -62,7 +65,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--task", default="MO-Swimmer-v2",
                         choices=[*envs.MUJOCO_TASK_IDS, "MMSD-v1"])
     parser.add_argument("--prefers", type=int, default=1, help="preferred objective, 1-based")
-    parser.add_argument("--env-steps", type=int, default=200_000)
+    parser.add_argument("--env-steps", type=int, default=200_000, help="B (see --protocol)")
+    parser.add_argument("--protocol", default="paper", choices=list(PROTOCOLS))
     parser.add_argument("--seeds", nargs="+", type=int, default=[0, 1, 2])
     parser.add_argument("--queries", type=int, default=40)
     parser.add_argument("--out", default=os.path.join("results", "peers_check"))
@@ -85,14 +89,15 @@ def main(argv: Sequence[str] | None = None) -> int:
         cls = ALGORITHMS[name]
         for seed in args.seeds:
             path = os.path.join(args.out, "runs", f"{name}_{args.task}_f{args.prefers}_seed{seed}"
-                                f"_{args.env_steps}.json")
+                                f"_{args.env_steps}_{args.protocol}.json")
             if os.path.exists(path):
                 result = RunResult.load(path)
             else:
                 config = {"n_queries": args.queries} if name in ("PBMORL", "MORAL") else None
-                result = cls().run(args.task, Budget(args.env_steps), seed,
-                                   decision_maker=SimulatedDM(prefers_objective(pref)),
-                                   config=config, progress=False)
+                budget = protocol_budget(args.env_steps, args.protocol)
+                dm = SimulatedDM(prefers_objective(pref))
+                result = cls().run(args.task, budget, seed, decision_maker=dm, config=config,
+                                   progress=False)
                 result.save(path)
             F = result.ep_objectives
             rows.append({"algorithm": name, "seed": seed,
@@ -104,8 +109,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     paper = _paper_eps_star(args.task, f"f{args.prefers}")
     command = ("python -m reproduce.peers_check " + " ".join(
         sys.argv[1:] if argv is None else list(argv))).strip()
-    lines = [f"# Peers on {args.task}, DM prefers f{args.prefers}, {args.env_steps:,} env steps, "
-             f"seeds {args.seeds}", "",
+    lines = [f"# Peers on {args.task}, DM prefers f{args.prefers}, B = {args.env_steps:,} env "
+             f"steps, protocol {args.protocol}, seeds {args.seeds}", "",
              f"Command: `{command}`. ε in thousands for MuJoCo (MMSD: as is); lower is better.",
              "", "| algorithm | ε* mean (std) | ε̄ mean (std) | EP size | s per run | "
              "paper ε* (Table 4 budget) |", "|---|---|---|---|---|---|"]

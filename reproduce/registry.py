@@ -32,9 +32,10 @@ from baselines.scalarized_ppo import ScalarizedPPO
 from pbmorl.algorithm import PBMORL
 from pbmorl.decision import SimulatedDM, fuzzy_preference, prefers_objective
 from pbmorl.go2_profiles import GO2_PROFILES, Go2ProfileDM
+from pbmorl.weights import das_dennis
 
 __all__ = ["ALGORITHMS", "TASK_KINDS", "A_POSTERIORI", "NO_PREFERENCE", "algorithm_class",
-           "applies", "tasks_for", "decision_maker", "check_run"]
+           "applies", "tasks_for", "decision_maker", "check_run", "parallel_policies"]
 
 # name (as printed in the paper) -> class with ``name``, ``config_class`` and ``run``
 ALGORITHMS: dict[str, type] = {
@@ -69,6 +70,25 @@ TASK_KINDS: dict[str, frozenset[str] | None] = {
 A_POSTERIORI: frozenset[str] = frozenset({"RA", "PGMORL", "MOIA", "PD-MORL", "Scalarized-PPO"})
 NO_PREFERENCE = "none"
 FUZZY_MAIN, FUZZY_OTHERS = 0.7, 0.3  # App. D.5's fuzzy preference
+
+
+# methods that train K policies in parallel (a Das–Dennis grid of ``weight_divisions``, H = 5):
+# under the paper's protocol each is charged B, K × B in total (reproduce.budgets); META-MORL's K
+# is its meta-training tasks (``meta_tasks``, default the grid's count) and MOIA's its population,
+# counted as PBMORL's K on the task (baselines/moia.py)
+_PARALLEL = frozenset({"PBMORL", "RA", "PGMORL", "META-MORL", "MOIA"})
+
+
+def parallel_policies(algorithm: str, task_id: str, config: dict | None = None) -> int:
+    """K, the policies ``algorithm`` trains in parallel on ``task_id`` with ``config`` (plain
+    overrides): the Das–Dennis count for the population methods, 1 for one-network methods."""
+    algorithm_class(algorithm)
+    if algorithm not in _PARALLEL:
+        return 1
+    config = config or {}
+    if algorithm == "META-MORL" and config.get("meta_tasks"):
+        return int(config["meta_tasks"])
+    return len(das_dennis(envs.task_spec(task_id).n_obj, int(config.get("weight_divisions", 5))))
 
 
 def algorithm_class(name: str) -> type:

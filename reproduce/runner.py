@@ -39,7 +39,7 @@ from tqdm import tqdm
 
 import envs
 from envs.batched import default_threads
-from pbmorl.interface import Budget, RunResult, RunStoppedError
+from pbmorl.interface import RunResult, RunStoppedError
 from reproduce import registry
 from reproduce.store import RECORD_ROOT, RecordStore, RunSpec
 
@@ -95,7 +95,7 @@ def execute(spec: RunSpec, threads: int = 1) -> RunResult:
     try:
         torch.set_num_threads(threads)
         with threadpool_limits(limits=threads):
-            result = cls().run(spec.task_id, Budget(spec.env_steps), spec.seed,
+            result = cls().run(spec.task_id, spec.run_budget, spec.seed,
                                decision_maker=dm, config=config, progress=False)
     except RunStoppedError as err:
         if err.result.status != "diverged":
@@ -214,16 +214,16 @@ class _Progress:
 
     def __init__(self, specs: Sequence[RunSpec], finished: Iterable[RunSpec], on: bool) -> None:
         finished = list(finished)
-        self.total = sum(s.env_steps for s in specs)
-        self.steps = sum(s.env_steps for s in finished)
+        self.total = sum(s.total_env_steps for s in specs)
+        self.steps = sum(s.total_env_steps for s in finished)
         self.ran, self.t0 = 0, time.perf_counter()
         self.bar = tqdm(total=len(specs), initial=len(finished), unit="run", desc="grid",
                         disable=not on, dynamic_ncols=True)
         self._post()
 
     def done(self, spec: RunSpec, ran: bool = True) -> None:
-        self.steps += spec.env_steps
-        self.ran += spec.env_steps if ran else 0
+        self.steps += spec.total_env_steps
+        self.ran += spec.total_env_steps if ran else 0
         self._post(refresh=False)
         self.bar.update(1)
 

@@ -1,10 +1,11 @@
 """Run records: a run's identity (:class:`RunSpec`) and its stored record (:class:`RecordStore`).
 
 A run is identified by a :class:`RunSpec` (algorithm, task, preference, seed, budget name and its
-env steps, config) and stored at :meth:`RunSpec.record_path`,
-``results/runs/<budget>/<algorithm>/<task>/<preference>_s<seed>_<config hash>.json``: the
-:class:`~pbmorl.interface.RunResult` JSON with the spec itself in ``extra["run_spec"]`` and its
-hash in ``extra["run_spec_hash"]``.
+env steps B, config, protocol) and stored at :meth:`RunSpec.record_path`,
+``results/runs/<budget>/<algorithm>/<task>/<preference>_s<seed>_<config hash>.json`` (the
+``paper`` protocol; ``<budget>-equal-compute`` for the other,
+:func:`reproduce.budgets.folder_name`): the :class:`~pbmorl.interface.RunResult` JSON with
+the spec itself in ``extra["run_spec"]`` and its hash in ``extra["run_spec_hash"]``.
 
 - **Cache.** A valid record is a finished run and is not rerun. A record that does not parse, has
   another format, or whose identity or stored spec differs from the spec (e.g. the budget's env
@@ -30,7 +31,8 @@ import warnings
 from dataclasses import asdict, dataclass, field, fields
 from typing import Any
 
-from pbmorl.interface import RESULT_FORMAT, Budget, RunResult
+from pbmorl.interface import RESULT_FORMAT, RunResult
+from reproduce.budgets import check_protocol, folder_name, protocol_budget
 
 __all__ = ["RECORD_ROOT", "RunSpec", "RecordStore"]
 
@@ -57,8 +59,10 @@ class RunSpec:
         preference: ``"f1"``..``"f3"`` (the simulated DM) or ``"none"`` (a-posteriori methods).
         seed: the run's seed.
         budget: the budget's name (e.g. ``"smoke"``), a folder of ``results/runs``.
-        env_steps: the training budget, env steps of all policies together.
+        env_steps: the training budget B: env steps per policy trained in parallel under the
+            ``paper`` protocol, of all policies together under ``equal-compute``.
         config: the algorithm's config as plain JSON data (stored canonicalised).
+        protocol: ``"paper"`` or ``"equal-compute"`` (:mod:`reproduce.budgets`).
     """
 
     algorithm: str
@@ -68,8 +72,10 @@ class RunSpec:
     budget: str
     env_steps: int
     config: dict[str, Any] = field(default_factory=dict)
+    protocol: str = "paper"
 
     def __post_init__(self) -> None:
+        check_protocol(self.protocol)
         for name in ("algorithm", "task_id", "preference", "budget"):
             value = getattr(self, name)
             if not isinstance(value, str) or not _NAME.match(value):
@@ -107,12 +113,27 @@ class RunSpec:
         """The sha256 (hex) of the canonical JSON of the whole spec."""
         return str(self._sha)  # type: ignore[attr-defined]
 
+    @property
+    def run_budget(self):
+        """The :class:`~pbmorl.interface.Budget` the run gets (B read by its protocol)."""
+        return protocol_budget(self.env_steps, self.protocol)
+
+    @property
+    def total_env_steps(self) -> int:
+        """Training env steps the run spends in all: B × K under ``paper`` (K its parallel
+        policies, :func:`reproduce.registry.parallel_policies`), B under ``equal-compute``."""
+        from reproduce.registry import parallel_policies  # the registry imports the algorithms
+        k = parallel_policies(self.algorithm, self.task_id, self.config)
+        return self.run_budget.total(k)
+
     def record_path(self, root: str | os.PathLike = RECORD_ROOT) -> str:
-        return os.path.join(os.fspath(root), self.budget, self.algorithm, self.task_id,
+        return os.path.join(os.fspath(root), folder_name(self.budget, self.protocol),
+                            self.algorithm, self.task_id,
                             f"{self.preference}_s{self.seed}_{self.config_hash}.json")
 
     def label(self) -> str:
-        return f"{self.algorithm} {self.task_id} {self.preference} seed {self.seed} ({self.budget})"
+        return (f"{self.algorithm} {self.task_id} {self.preference} seed {self.seed} "
+                f"({folder_name(self.budget, self.protocol)})")
 
 
 # ---------------------------------------------------------------------------- records and locks
@@ -153,8 +174,9 @@ class RecordStore:
                                                                 spec.seed):
             return (f"record is {result.algorithm} {result.task_id} seed {result.seed}, the spec "
                     f"{spec.algorithm} {spec.task_id} seed {spec.seed}")
-        if result.budget != Budget(spec.env_steps):
-            return f"record budget {result.budget}, the spec's {spec.env_steps} env steps"
+        if result.budget != spec.run_budget:
+            return (f"record budget {result.budget}, the spec's {spec.run_budget} "
+                    f"({spec.protocol} protocol)")
         if result.status not in ("ok", "diverged"):
             return f"record status {result.status!r} is not final"
         stored = result.extra.get("run_spec")

@@ -45,8 +45,10 @@ def test_pair_is_always_distinct():
 
 
 def test_kappa_counts():
-    assert [promising_count(n, 0.8) for n in (6, 21, 2, 1)] == [5, 17, 2, 1]
+    # κ1 = floor(0.8·K) (method.md "Preference translation"): 4 of 6, 16 of 21
+    assert [promising_count(n, 0.8) for n in (6, 21, 2, 1)] == [4, 16, 1, 1]
     assert promising_count(10, 0.5) == 5 and promising_count(6, 1.0) == 6
+    assert promising_count(6, 0.2) == 1 and promising_count(21, 0.2) == 4
 
 
 def test_biased_weights_move_toward_nearest_and_stay_on_simplex():
@@ -68,19 +70,42 @@ def test_translate_exploit_top_and_explore_from_nearest():
     var = np.zeros(6)
     tasks = translate(mean, var, weights, beta=0.1, kappa1_share=0.8, eta=0.2,
                       dense_divisions=20, rng=np.random.default_rng(0))
-    assert [t.kind for t in tasks] == ["exploit"] * 5 + ["explore"]
-    assert [t.source for t in tasks[:5]] == [0, 1, 2, 3, 4]
-    for t in tasks[:5]:
+    assert [t.kind for t in tasks] == ["exploit"] * 4 + ["explore"] * 2
+    assert [t.source for t in tasks[:4]] == [0, 1, 2, 3]
+    for t in tasks[:4]:
         np.testing.assert_array_equal(t.weight, weights[t.source])
-    explore = tasks[5]
-    promising = weights[:5]
-    nearest = int(np.argmin(np.linalg.norm(promising - explore.weight, axis=1)))
-    assert explore.source == nearest
-    np.testing.assert_allclose(explore.weight.sum(), 1.0)
+    promising = weights[:4]
+    for explore in tasks[4:]:
+        nearest = int(np.argmin(np.linalg.norm(promising - explore.weight, axis=1)))
+        assert explore.source == nearest
+        np.testing.assert_allclose(explore.weight.sum(), 1.0)
+        # a biased weight: a dense weight moved 20% toward its nearest promising weight, so
+        # within 0.8 of a grid step (1/20) of the dense grid's moved copy
+        dense = das_dennis(2, 20)
+        moved = dense + 0.2 * (promising[np.argmin(np.linalg.norm(
+            dense[:, None] - promising[None], axis=2), axis=1)] - dense)
+        assert np.min(np.abs(moved - explore.weight).sum(axis=1)) < 1e-12
     # β·σ can reorder: a large variance lifts the last candidate into the promising set
     tasks = translate(mean, np.array([0, 0, 0, 0, 0, 1e4]), weights, 0.1, 0.8, 0.2, 20,
                       np.random.default_rng(0))
     assert tasks[0].source == 5
+
+
+def test_translate_over_a_population_larger_than_the_slots():
+    # 30 stored candidates, 6 slots: the top floor(0.8·6) = 4 by ψ exploit, 2 explore
+    rng = np.random.default_rng(3)
+    w = rng.dirichlet(np.ones(2), size=30)
+    mean = w[:, 0] * 10  # the DM likes objective 1: ψ ranks by the first weight here
+    tasks = translate(mean, np.zeros(30), w, 0.1, 0.8, 0.2, 20, np.random.default_rng(0),
+                      n_tasks=6)
+    assert len(tasks) == 6 and [t.kind for t in tasks].count("exploit") == 4
+    assert {t.source for t in tasks[:4]} == set(np.argsort(-w[:, 0])[:4].tolist())
+    # the exploration weights lean toward the promising (first-objective) weights
+    assert all(t.source in {x.source for x in tasks[:4]} for t in tasks[4:])
+    # fewer candidates than κ1: all are promising, exploration fills the slots
+    few = translate(mean[:2], np.zeros(2), w[:2], 0.1, 0.8, 0.2, 20, np.random.default_rng(0),
+                    n_tasks=6)
+    assert [t.kind for t in few] == ["exploit"] * 2 + ["explore"] * 4
 
 
 def test_simulated_dm_prefers_objective_ties_and_noise():

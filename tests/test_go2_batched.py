@@ -215,7 +215,8 @@ def test_pbmorl_on_go2_answers_follow_the_profile():
 
     dm = Go2ProfileDM("high")
     r = PBMORL().run("Go2-v0", Budget(6 * 128 * 6), 0, decision_maker=dm,
-                     config={"n_queries": 3, "moppo": _TINY}, progress=False)
+                     config={"n_queries": 3, "moppo": _TINY, "iterations_per_round": 1},
+                     progress=False)
     by_vector = {p.objectives: p.measures for p in r.points}
     assert len(r.queries) == 3
     for q in r.queries:

@@ -17,7 +17,7 @@ from pbmorl.interface import Budget, RunResult
 
 TINY_MOPPO = {"num_envs": 2, "num_steps": 32, "num_minibatches": 4, "update_epochs": 2,
               "torch_threads": 1}
-CONFIG = {"moppo": TINY_MOPPO, "n_queries": 4}
+CONFIG = {"moppo": TINY_MOPPO, "n_queries": 4, "iterations_per_round": 1}
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
 

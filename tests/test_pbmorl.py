@@ -26,8 +26,11 @@ VARIANTS = {
 
 
 def tiny(task, iterations=5, **cfg):
+    """A total budget of ``iterations`` per slot, rounds of one iteration (the loop's
+    bookkeeping; the default 10-iteration rounds are tested in test_pbmorl_population.py)."""
     K = 6 if envs.task_spec(task).n_obj == 2 else 21
-    return Budget(K * 64 * iterations), {"moppo": TINY_MOPPO, "n_queries": 4, **cfg}
+    return Budget(K * 64 * iterations), {"moppo": TINY_MOPPO, "n_queries": 4,
+                                         "iterations_per_round": 1, **cfg}
 
 
 @pytest.mark.parametrize("variant", list(VARIANTS))

@@ -103,11 +103,13 @@ def test_score_summary_and_signs_against_hand_computations():
     signs = sign_checks(exp, per_seed, table)
     s = signs[(signs.preferred_objective == "f1") & (signs.metric == "eps_star")].iloc[0]
     assert s.peer == "RA" and s.ours_advantage == pytest.approx(3.5 - 1.5)
-    assert s.paper_advantage == pytest.approx(9.756 - 9.747) and s.same_sign_as_paper
+    assert s.paper_advantage == pytest.approx(9.756 - 9.747)
+    assert s.ours_outcome == s.paper_outcome == "win" and s.agrees_with_paper
     expect_p = mannwhitneyu([1.0, 2.0], [3.0, 4.0], alternative="two-sided").pvalue
     assert s.p_value == pytest.approx(expect_p)
     unknown = signs[(signs.preferred_objective == "f2")].iloc[0]
-    assert unknown.same_sign_as_paper is None  # no paper value for f2 in this frame
+    assert unknown.agrees_with_paper is None  # no paper value for f2 in this frame
+    assert pd.isna(unknown.paper_outcome)
     md = to_markdown(exp, table, signs, ["header line"])
     assert "| MO-Swimmer-v2 | f1 | 1.500 (0.707) / 9.747 (0.0001)" in md
     tex = to_latex(exp, table, ["header"])

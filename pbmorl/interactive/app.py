@@ -41,7 +41,9 @@ def _parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="python -m pbmorl.interactive", description=__doc__,
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--task", help="task id (e.g. MO-Swimmer-v2, MMSD-v1)")
-    p.add_argument("--budget", type=int, help="training env steps of the run")
+    p.add_argument("--budget", type=int,
+                   help="training env steps of the run, all K policies together (the "
+                        "equal-compute reading: Budget(B))")
     p.add_argument("--seed", type=int, help="run seed (new sessions: 0)")
     p.add_argument("--queries", type=int, help="queries q (new sessions: the config's, 40)")
     p.add_argument("--config", help="PBMORL config overrides as JSON, e.g. "
