@@ -218,8 +218,9 @@ class MMSDCore:
         r3 = (self.s.sum(axis=1) - s_prev.sum(axis=1)) / span
         r3 = r3 + np.where(t == 1, (s_prev.sum(axis=1) - L_STORE.sum()) / span, 0.0)
         self.t, self.lam, self.pg = t, lam, pg
-        info = {"price": lam, "demand": pd, "generation": pg, "storage": self.s.copy(),
-                "consumer_value": consumer, "grid_value": grid}
+        # copies: reset() writes into self.lam / self.pg in place, an info must not change after
+        info = {"price": lam.copy(), "demand": pd, "generation": pg.copy(),
+                "storage": self.s.copy(), "consumer_value": consumer, "grid_value": grid}
         return np.stack([r1, r2, r3], axis=1), info
 
     # --- mmsd-ref ---------------------------------------------------------------------------
@@ -306,7 +307,12 @@ class MMSDCore:
         return self._observe_v1(ids)
 
     def step(self, a: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, dict]:
-        """Step every copy; returns obs (B, obs_dim), objectives (B, 3), terminated, info."""
+        """Step every copy; returns obs (B, obs_dim), objectives (B, 3), terminated, info.
+
+        ``info["terminal_storage"]`` is S(T) = Σ_j s_j(T) for the copies that terminated on this
+        step and NaN for the others (the batched env's ``last_info``); :class:`MMSDEnv` reports it
+        only on its terminal step.
+        """
         if self.config.preset == "mmsd-ref":
             obj, info = self._step_ref(a)
         else:
@@ -331,6 +337,10 @@ def _config_for(task_id: str, preset: str | None, overrides: dict[str, Any]) -> 
 
 class MMSDEnv(gym.Env):
     """One MMSD copy as a gymnasium env (objective vector as reward, ``info['obj']`` too).
+
+    ``step``'s info holds ``price``, ``demand``, ``generation``, ``storage`` and ``obj`` on every
+    step (mmsd-ref adds its own entries) and ``terminal_storage`` (S(T), kW) only on the step that
+    terminates the episode: every value is finite, so the env passes gymnasium's ``check_env``.
 
     Args:
         task_id: ``"MMSD-v1"`` or ``"MMSD-ref-v1"``.
@@ -363,7 +373,9 @@ class MMSDEnv(gym.Env):
     def step(self, action: np.ndarray):
         a = check_actions(action, (3,), self.task.task_id)[None]
         obs, obj, terminated, info = self.core.step(a)
-        out = {k: np.asarray(v)[0] for k, v in info.items()}
+        out = {k: np.asarray(v)[0].copy() for k, v in info.items()}
+        if not terminated[0]:
+            del out["terminal_storage"]  # NaN before the end; NaN ≠ NaN breaks info comparisons
         out["obj"] = obj[0].copy()
         return obs[0], obj[0], bool(terminated[0]), False, out
 

@@ -49,7 +49,7 @@ from pbmorl.decision import QueryContext, ask, wants_context
 from pbmorl.interface import Budget, RunResult
 from pbmorl.moppo import MOPPO, MOPPOConfig, WithMOPPO
 from pbmorl.preference.gp import EvidenceSelectedGP, PreferenceGP
-from pbmorl.recording import STOPS, RunRecorder
+from pbmorl.recording import STOPS, RunRecorder, slot_snapshots
 from pbmorl.stored import StoredPopulation
 from pbmorl.translate import translate
 from pbmorl.weights import das_dennis
@@ -202,6 +202,7 @@ class _Run:
     with_context: bool = False
     snapshots: dict[tuple[float, ...], dict] = field(default_factory=dict)
     measured: dict[tuple[float, ...], dict] = field(default_factory=dict)
+    keep_policy: Any = None  # the recorder's slot snapshots (EP policies)
 
 
 class PBMORL:
@@ -287,7 +288,8 @@ class PBMORL:
                   decision_maker, F_now=np.zeros((K, spec.n_obj)), lineage=np.arange(K),
                   next_id=K, seen_lo=np.full(spec.n_obj, np.inf),
                   seen_hi=np.full(spec.n_obj, -np.inf),
-                  with_context=wants_context(decision_maker))
+                  with_context=wants_context(decision_maker),
+                  keep_policy=slot_snapshots(trainer, cfg.env_options))
         return st, seeding_iters, round_iters, schedule
 
     @staticmethod
@@ -298,7 +300,8 @@ class PBMORL:
         step = trainer.step()
         rec.train_env_steps += step.train_env_steps
         rec.record(step.objectives, step.weights, st.it, step.eval_env_steps, offer=offer,
-                   tags=[{"policy": int(p)} for p in st.lineage], measures=step.measures)
+                   tags=[{"policy": int(p)} for p in st.lineage], measures=step.measures,
+                   snapshot=st.keep_policy)
         st.F_now = step.objectives
         st.population.offer(trainer, st.F_now, st.lineage)
         if step.measures or st.with_context:

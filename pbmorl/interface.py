@@ -86,6 +86,12 @@ class RunResult:
         status: ``"ok"``, ``"diverged"`` (a non-finite loss stopped it) or ``"interrupted"``.
         message: why a run stopped early.
         extra: algorithm-specific data (e.g. the GP's predictions per round).
+        policies: in memory only, never serialised (``to_dict``/``to_json`` leave it out, so
+            records stay byte-identical): per EP member, in ``ep_objectives`` order, the arrays
+            of its policy (a MOPPO slot snapshot, :func:`pbmorl.recording.slot_snapshots`) or
+            None where none was kept; None when the run kept none.
+            :meth:`reproduce.store.RecordStore.save` writes them beside the record
+            (``<record>.policies.npz``); a loaded record has None.
     """
 
     algorithm: str
@@ -103,6 +109,8 @@ class RunResult:
     status: str = "ok"
     message: str = ""
     extra: dict[str, Any] = field(default_factory=dict)
+    policies: list[dict[str, np.ndarray] | None] | None = field(default=None, repr=False,
+                                                                 compare=False)
 
     def to_dict(self) -> dict[str, Any]:
         return {

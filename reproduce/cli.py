@@ -25,7 +25,7 @@ from reproduce import paper as paper_mod
 from reproduce import registry
 from reproduce.budgets import BUDGETS, PROTOCOLS, BudgetLevel, get_budget
 from reproduce.experiments import Experiment
-from reproduce.runner import RECORD_ROOT, RecordStore, RunSpec, run_grid
+from reproduce.runner import RECORD_ROOT, GridStopped, RecordStore, RunSpec, run_grid
 from reproduce.tables import score, sign_checks, summarise, to_latex, to_markdown
 
 __all__ = ["parse", "add_grid_arguments", "parse_checked", "run_experiment", "run_or_load",
@@ -54,6 +54,9 @@ class Context:
         if self.total is not None and self.total > len(self.results):
             lines += ["", f"**Partial**: {len(self.results)} of {self.total} runs of the grid are "
                       "finished; rows without runs are missing and means cover the seeds done."]
+        if self.only or len(self.seeds) != self.budget.seeds:
+            lines += ["", f"**Partial grid**: {_partial_what(self.only, self.seeds, self.budget)}"
+                      " (the whole grid's outputs are written one folder up)."]
         return lines
 
 
@@ -134,17 +137,29 @@ def run_experiment(exp: Experiment, argv: Sequence[str] | None, what: str) -> Co
     words = list(sys.argv[1:] if argv is None else argv)
     command = " ".join(["python", "-m", f"reproduce.{exp.name}", *map(shlex.quote, words)])
     print(f"{exp.name}: {len(specs)} runs; {budget.summary()}", flush=True)
-    results = run_or_load(specs, args)
+    results = run_or_load(specs, args, command)
     done = {s: r for s, r in zip(specs, results, strict=True) if r is not None}
     out = args.out or os.path.join("results", budget.folder)
-    if args.no_run:
+    whole = not args.only and len(seeds) == budget.seeds  # the budget's whole grid
+    if args.no_run or not whole:  # never over a whole grid's outputs
         out = os.path.join(out, "partial")
+    if args.no_run:
         print(f"{exp.name}: {len(done)} of {len(specs)} runs finished; tabulating those",
               flush=True)
+    if not whole:
+        print(f"{exp.name}: a partial grid ({_partial_what(args.only, seeds, budget)}); "
+              f"outputs go to {out}/", flush=True)
     os.makedirs(out, exist_ok=True)
-    complete = not args.no_run and not args.only and len(done) == len(specs)
+    complete = not args.no_run and whole and len(done) == len(specs)
     return Context(exp, budget, seeds, done, out, command, args.only, len(specs), complete,
                    args.runs)
+
+
+def _partial_what(only: Sequence[str] | None, seeds: Sequence[int], budget: BudgetLevel) -> str:
+    parts = [f"--only {' '.join(only)}"] if only else []
+    if len(seeds) != budget.seeds:
+        parts.append(f"{len(seeds)} of the budget's {budget.seeds} seeds")
+    return ", ".join(parts)
 
 
 def retire_partial(out: str, name: str) -> list[str]:
@@ -162,14 +177,34 @@ def retire_partial(out: str, name: str) -> list[str]:
     return paths
 
 
-def run_or_load(specs: Sequence[RunSpec], args: argparse.Namespace) -> list[RunResult | None]:
+_EXIT = {"SIGINT": 130, "SIGTERM": 143}  # the shell's 128 + signal number
+
+
+def run_or_load(specs: Sequence[RunSpec], args: argparse.Namespace, command: str = ""
+                ) -> list[RunResult | None]:
     """The grid's results: with ``--no-run`` the finished records only (None where missing),
-    else through the runner with the command line's executor options."""
+    else through the runner with the command line's executor options, then one line
+    ``N runs: X trained, Y loaded from records``.
+
+    A grid stopped by SIGINT or SIGTERM prints one line (what finished, what did not, how to
+    resume) and exits with 130 or 143; finished records are kept."""
+    store = RecordStore(args.runs)
+    unique = list(dict.fromkeys(specs))
     if args.no_run:
-        store = RecordStore(args.runs)
         return [store.load(s, warn=False) for s in specs]
-    return run_grid(specs, args.runs, executor=args.executor, workers=args.workers,
-                    address=args.address, progress=not args.no_progress)
+    before = sum(store.load(s, warn=False) is not None for s in unique)
+    try:
+        results = run_grid(specs, args.runs, executor=args.executor, workers=args.workers,
+                           address=args.address, progress=not args.no_progress)
+    except GridStopped as stop:
+        done = sum(store.load(s, warn=False) is not None for s in unique)
+        print(f"stopped by {stop.signal_name}: {done} of {len(unique)} runs finished (records "
+              f"kept under {args.runs}), {len(unique) - done} not; resume with: "
+              f"{command or 'the same command'}", file=sys.stderr, flush=True)
+        raise SystemExit(_EXIT.get(stop.signal_name, 1)) from None
+    print(f"{len(unique)} runs: {len(unique) - before} trained, {before} loaded from records",
+          flush=True)
+    return results
 
 
 def write_table(ctx: Context) -> pd.DataFrame:

@@ -20,8 +20,11 @@ def draw(ctx: Context) -> plt.Figure:
                                      "PBMORL(10 queries)"])
 
 
+GRID = "table9"  # the experiment whose runs the figure draws (reproduce.all reads it)
+
+
 def main(argv: Sequence[str] | None = None) -> int:
-    return fig_main("fig10", "table9", "Figure 10", draw, argv)
+    return fig_main("fig10", GRID, "Figure 10", draw, argv)
 
 
 if __name__ == "__main__":

@@ -70,8 +70,11 @@ def draw(ctx: Context, seed: int = 0) -> plt.Figure:
     return fig
 
 
+GRID = "table6"  # the experiment whose runs the figure draws (reproduce.all reads it)
+
+
 def main(argv: Sequence[str] | None = None) -> int:
-    return fig_main("fig11", "table6", "Figure 11", draw, argv)
+    return fig_main("fig11", GRID, "Figure 11", draw, argv)
 
 
 if __name__ == "__main__":

@@ -44,8 +44,11 @@ def draw(ctx: Context, seed: int = 0) -> plt.Figure:
     return fig
 
 
+GRID = "fig12"  # the experiment whose runs the figure draws (reproduce.all reads it)
+
+
 def main(argv: Sequence[str] | None = None) -> int:
-    return fig_main("fig12", "fig12", "Figure 12", draw, argv)
+    return fig_main("fig12", GRID, "Figure 12", draw, argv)
 
 
 if __name__ == "__main__":

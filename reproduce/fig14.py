@@ -19,8 +19,11 @@ def draw(ctx: Context) -> plt.Figure:
     return metric_bars(ctx)
 
 
+GRID = "fig14"  # the experiment whose runs the figure draws (reproduce.all reads it)
+
+
 def main(argv: Sequence[str] | None = None) -> int:
-    return fig_main("fig14", "fig14", "Figure 14", draw, argv)
+    return fig_main("fig14", GRID, "Figure 14", draw, argv)
 
 
 if __name__ == "__main__":

@@ -1,7 +1,9 @@
 """Figure 3 (selected fronts: PBMORL vs the a-priori and interactive peers).
 
 `python -m reproduce.fig3 [--budget smoke|small|paper] [--seeds K] [--executor local|ray]
-[--workers N] [--only TASK ...]`; the runs are those of `reproduce.table6`.
+[--workers N] [--only TASK ...]`; the runs are those of `reproduce.table6` on the four tasks the
+figure shows (MO-Hopper-v2, MO-Humanoid-v2, MO-Walker2d-v2, MMSD-v1), the only ones ``--only``
+accepts.
 """
 
 from __future__ import annotations
@@ -23,8 +25,12 @@ def draw(ctx: Context) -> plt.Figure:
                                      if not ctx.only or t in ctx.only])
 
 
+GRID = "table6"  # the experiment whose runs the figure draws (reproduce.all reads it)
+TASKS = [t for t, _ in SELECTED]  # the tasks it draws: the only ones --only accepts
+
+
 def main(argv: Sequence[str] | None = None) -> int:
-    return fig_main("fig3", "table6", "Figure 3", draw, argv)
+    return fig_main("fig3", GRID, "Figure 3", draw, argv, tasks=TASKS)
 
 
 if __name__ == "__main__":

@@ -19,8 +19,11 @@ def draw(ctx: Context) -> plt.Figure:
     return front_panels(ctx)
 
 
+GRID = "table6"  # the experiment whose runs the figure draws (reproduce.all reads it)
+
+
 def main(argv: Sequence[str] | None = None) -> int:
-    return fig_main("fig6", "table6", "Figure 6", draw, argv)
+    return fig_main("fig6", GRID, "Figure 6", draw, argv)
 
 
 if __name__ == "__main__":

@@ -19,8 +19,11 @@ def draw(ctx: Context) -> plt.Figure:
     return front_panels(ctx)
 
 
+GRID = "table7"  # the experiment whose runs the figure draws (reproduce.all reads it)
+
+
 def main(argv: Sequence[str] | None = None) -> int:
-    return fig_main("fig7", "table7", "Figure 7", draw, argv)
+    return fig_main("fig7", GRID, "Figure 7", draw, argv)
 
 
 if __name__ == "__main__":

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Callable, Sequence
 
 import matplotlib.pyplot as plt
@@ -14,9 +15,16 @@ __all__ = ["fig_main"]
 
 
 def fig_main(name: str, grid: str, what: str, draw: Callable[[Context], plt.Figure],
-             argv: Sequence[str] | None = None) -> int:
-    """Run ``grid``'s experiment (shared with its table) and save ``draw(ctx)`` as ``name``."""
+             argv: Sequence[str] | None = None, tasks: Sequence[str] | None = None) -> int:
+    """Run ``grid``'s experiment (shared with its table) and save ``draw(ctx)`` as ``name``.
+
+    ``tasks``: the only tasks of the grid the figure draws (Fig. 3's selection); the grid is
+    restricted to them and ``--only`` offers only them (any other is an argparse error naming
+    them), under the figure's own name.
+    """
     exp = get_experiment(grid)
+    if tasks is not None:
+        exp = dataclasses.replace(exp, name=name, tasks=tuple(t for t in exp.tasks if t in tasks))
     ctx = run_experiment(exp, argv, f"{what} (prog: reproduce.{name})")
     fig = draw(ctx)
     b = ctx.budget

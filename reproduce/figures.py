@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import os
 from collections.abc import Sequence
+from typing import Any
 
 import matplotlib
 
@@ -102,3 +103,21 @@ def save(fig: plt.Figure, out: str, name: str) -> list[str]:
     for p in paths:
         print(f"wrote {p}")
     return paths
+
+
+def load_records(parser: Any, paths: Sequence[str]) -> list[RunResult]:
+    """The run records at ``paths``, or ``parser.error`` naming the first unreadable one."""
+    results = []
+    for path in paths:
+        try:
+            results.append(RunResult.load(path))
+        except (OSError, ValueError, KeyError, TypeError) as err:
+            parser.error(f"{path}: not a readable run record ({err})")
+    return results
+
+
+def save_as(fig: plt.Figure, path: str) -> list[str]:
+    """:func:`save` to ``path`` (its extension replaced by .png and .pdf)."""
+    out, _ = os.path.splitext(path)
+    return save(fig, os.path.dirname(out) or ".", os.path.basename(out))
+

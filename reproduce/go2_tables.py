@@ -27,6 +27,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
+import envs
 from pbmorl.interface import RunResult
 from reproduce import paper as paper_mod
 from reproduce.budgets import BudgetLevel, get_budget, protocol_summary
@@ -91,6 +92,9 @@ def _parse(exp: Go2Experiment, argv: Sequence[str] | None) -> argparse.Namespace
                        f"run only if {exp.task_id} is among these tasks (as reproduce.all "
                        "passes it to every module)")
     args = parse_checked(parser, argv)
+    unknown = sorted(set(args.only or ()) - set(envs.TASKS))  # a typo must not skip silently
+    if unknown:
+        parser.error(f"unknown task(s): {', '.join(unknown)}; choose from {', '.join(envs.TASKS)}")
     return args
 
 
@@ -108,12 +112,13 @@ def run_go2(exp: Go2Experiment, argv: Sequence[str] | None) -> Go2Context:
     words = list(sys.argv[1:] if argv is None else argv)
     command = " ".join(["python", "-m", f"reproduce.{exp.name}", *map(shlex.quote, words)])
     print(f"{exp.name}: {len(set(specs))} runs; {budget.summary()}", flush=True)
-    results = run_or_load(specs, args)
+    results = run_or_load(specs, args, command)
     done = {cell: r for cell, r in zip(cells, results, strict=True) if r is not None}
-    if args.no_run:
+    whole = len(seeds) == go2_seeds(budget)
+    if args.no_run or not whole:  # never over a whole grid's outputs
         out = os.path.join(out, "partial")
     os.makedirs(out, exist_ok=True)
-    complete = not args.no_run and len(done) == len(cells)
+    complete = not args.no_run and whole and len(done) == len(cells)
     return Go2Context(exp, budget, seeds, done, out, command, len(cells), complete=complete,
                       runs=args.runs, specs=dict(zip(specs, results, strict=True)))
 

@@ -10,8 +10,11 @@ is :class:`~reproduce.store.RecordStore`'s, see :mod:`reproduce.store`. Both, an
   appears (loaded) or the lock goes away (run here); with ``locked="skip"`` the spec is skipped
   and its result is None.
 - **Stops.** ``"ok"`` and ``"diverged"`` (a non-finite loss: a final result) are stored. An
-  interrupted run (Ctrl-C) is not: the grid stops, locks are released, workers are ended, and
-  :class:`KeyboardInterrupt` is raised; a rerun resumes with the runs still missing.
+  interrupted run (Ctrl-C, or SIGTERM as ``kill`` and cluster schedulers send it) is not: the
+  grid stops, locks are released, workers are ended (none outlives the driver: they also get
+  SIGTERM when their parent process dies), and :class:`GridStopped` (a
+  :class:`KeyboardInterrupt`, naming the signal) is raised; a rerun resumes with the runs still
+  missing.
 - **Executors.** ``"local"``: a process pool (forkserver, else spawn) of ``workers`` processes;
   ``workers=1`` runs in this process. ``"ray"``: the same :func:`execute` as Ray tasks (one CPU
   each) on ``address`` (None: a local cluster, or the one ``ray.init`` already joined); needs the
@@ -43,13 +46,22 @@ from pbmorl.interface import RunResult, RunStoppedError
 from reproduce import registry
 from reproduce.store import RECORD_ROOT, RecordStore, RunSpec
 
-__all__ = ["RECORD_ROOT", "RunSpec", "RunInterrupted", "GridError", "RecordStore", "execute",
-           "run_grid"]
+__all__ = ["RECORD_ROOT", "RunSpec", "RunInterrupted", "GridError", "GridStopped", "RecordStore",
+           "execute", "run_grid"]
 
 
 class RunInterrupted(RuntimeError):
     """A run was interrupted (its partial result is not stored); picklable, unlike
     :class:`~pbmorl.interface.RunStoppedError`."""
+
+
+class GridStopped(KeyboardInterrupt):
+    """The grid was stopped by a signal (``signal_name``: ``"SIGINT"`` or ``"SIGTERM"``);
+    finished records are kept and locks released."""
+
+    def __init__(self, signal_name: str = "SIGINT") -> None:
+        super().__init__(signal_name)
+        self.signal_name = signal_name
 
 
 class GridError(RuntimeError):
@@ -116,10 +128,63 @@ _THREAD_ENV = {"OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1", "OPENBLAS_NUM_THR
 
 
 def _init_worker() -> None:
-    """Pool worker setup: Ctrl-C is the driver's to handle (it ends the workers)."""
+    """Pool worker setup: Ctrl-C is the driver's to handle (it ends the workers); on Linux a
+    worker also gets SIGTERM when its parent (the pool's server process) dies, so a driver killed
+    outright leaves no worker computing on."""
     import signal
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
     os.environ.update(_THREAD_ENV)
+    try:
+        import ctypes
+        libc = ctypes.CDLL("libc.so.6", use_errno=True)
+        libc.prctl(1, int(signal.SIGTERM), 0, 0, 0)  # PR_SET_PDEATHSIG
+    except (OSError, AttributeError):  # not Linux: the driver's stop still ends the workers
+        pass
+
+
+class _StopSignals:
+    """In the main thread, turn SIGTERM and SIGINT into a stop of the grid for its span, restoring
+    the previous handlers afterwards. With ``immediate`` (runs in this process) the handler raises
+    :class:`GridStopped` at once, so the running run stops; otherwise it only records the request
+    and the scheduler raises at its next check (at most ``_CHECK_S`` later), so a stop never lands
+    inside the pool's own bookkeeping (a worker half started would outlive it)."""
+
+    last: str | None = None  # the last signal turned into a stop (a run may catch the raise)
+
+    def __init__(self, immediate: bool) -> None:
+        self.immediate = immediate
+        self.requested: str | None = None
+
+    def __enter__(self) -> _StopSignals:
+        import signal
+        import threading
+        _StopSignals.last = None
+        self.saved: dict[int, Any] = {}
+        if threading.current_thread() is threading.main_thread():
+            for sig in (signal.SIGTERM, signal.SIGINT):
+                self.saved[sig] = signal.signal(sig, self._handle)
+        return self
+
+    def _handle(self, signum: int, _frame: Any) -> None:
+        import signal
+        name = signal.Signals(signum).name
+        _StopSignals.last = self.requested = self.requested or name
+        if self.immediate:
+            raise GridStopped(name)
+
+    def check(self) -> None:
+        """Raise :class:`GridStopped` if a stop was requested."""
+        if self.requested:
+            raise GridStopped(self.requested)
+
+    def __exit__(self, *_: Any) -> None:
+        import signal
+        for sig, handler in self.saved.items():
+            signal.signal(sig, handler)
+
+
+_CHECK_S = 0.5  # seconds between the scheduler's checks for a requested stop
 
 
 class _InProcess:
@@ -266,7 +331,8 @@ def run_grid(specs: Sequence[RunSpec], root: str | os.PathLike = RECORD_ROOT,
         One result per spec (None for a spec skipped under ``locked="skip"``).
 
     Raises:
-        KeyboardInterrupt: the grid was interrupted (finished runs are stored; resume by rerun).
+        GridStopped: the grid was interrupted by SIGINT or SIGTERM (a KeyboardInterrupt;
+            finished runs are stored, locks released, workers ended; resume by rerun).
         GridError: some runs raised (the others are stored).
     """
     if locked not in ("wait", "skip"):
@@ -286,15 +352,8 @@ def run_grid(specs: Sequence[RunSpec], root: str | os.PathLike = RECORD_ROOT,
     failures: list[tuple[RunSpec, BaseException]] = []
     try:
         if todo:
-            ex = _executor(executor, workers, address)
-            interrupted = True
-            try:
-                _schedule(todo, store, ex, results, failures, bar, locked, poll_s)
-                interrupted = False
-            except RunInterrupted as err:
-                raise KeyboardInterrupt(str(err)) from None
-            finally:
-                ex.close(interrupted)
+            _run_todo(todo, store, results, failures, bar, executor, workers, address,
+                      locked, poll_s)
     finally:
         bar.bar.close()
     if failures:
@@ -302,12 +361,34 @@ def run_grid(specs: Sequence[RunSpec], root: str | os.PathLike = RECORD_ROOT,
     return [results.get(s) for s in specs]
 
 
+def _run_todo(todo: list[RunSpec], store: RecordStore, results: dict, failures: list,
+              bar: _Progress, executor: str, workers: int | None, address: str | None,
+              locked: str, poll_s: float) -> None:
+    """Run ``todo`` on a new executor, ending its workers however the grid stops."""
+    ex = _executor(executor, workers, address)
+    interrupted = True
+    try:
+        with _StopSignals(immediate=isinstance(ex, _InProcess)
+                          and not isinstance(ex, _LocalPool)) as stop:
+            _schedule(todo, store, ex, results, failures, bar, locked, poll_s, stop.check)
+        interrupted = False
+    except GridStopped:
+        raise
+    except (RunInterrupted, KeyboardInterrupt) as err:
+        # a run stopped by Ctrl-C in this process (workers=1) comes back as RunInterrupted
+        raise GridStopped(_StopSignals.last or "SIGINT") from err
+    finally:
+        ex.close(interrupted)
+
+
 def _schedule(todo: list[RunSpec], store: RecordStore, ex: Any, results: dict, failures: list,
-              bar: _Progress, locked: str, poll_s: float) -> None:
+              bar: _Progress, locked: str, poll_s: float,
+              check: Any = lambda: None) -> None:
     pending, waiting = deque(todo), []
     inflight: dict[Any, RunSpec] = {}
     try:
         while pending or inflight or waiting:
+            check()
             while pending and len(inflight) < ex.slots:
                 s = pending.popleft()
                 if (r := store.load(s, warn=False)) is not None:  # finished meanwhile elsewhere
@@ -327,7 +408,7 @@ def _schedule(todo: list[RunSpec], store: RecordStore, ex: Any, results: dict, f
                         store.unlock(s)
                         raise
             if inflight:
-                for h in ex.wait(list(inflight), poll_s if waiting else None):
+                for h in ex.wait(list(inflight), min(poll_s, _CHECK_S) if waiting else _CHECK_S):
                     s = inflight[h]  # still in flight (its lock released on a stop) until saved
                     try:
                         r = ex.result(h)

@@ -10,6 +10,9 @@ the spec itself in ``extra["run_spec"]`` and its hash in ``extra["run_spec_hash"
 - **Cache.** A valid record is a finished run and is not rerun. A record that does not parse, has
   another format, or whose identity or stored spec differs from the spec (e.g. the budget's env
   steps changed) counts as missing: it is rerun, with a warning naming the file.
+- **Checksums.** A record carries ``checksum``, the sha256 of its canonical JSON without that
+  field; a record whose content does not match it (edited by hand, corrupted) or that has none
+  counts as missing and is rerun, with a warning naming the file, like a torn one.
 - **Atomic writes.** A record is written to ``.<name>.tmp-<host>-<pid>`` beside it, then renamed.
 - **Locks.** Before a run starts, its driver creates ``<record>.lock`` with ``O_CREAT | O_EXCL``
   (host and pid inside) and removes it after the record is written, so two processes never write
@@ -34,7 +37,7 @@ from typing import Any
 from pbmorl.interface import RESULT_FORMAT, RunResult
 from reproduce.budgets import check_protocol, folder_name, protocol_budget
 
-__all__ = ["RECORD_ROOT", "RunSpec", "RecordStore"]
+__all__ = ["RECORD_ROOT", "RunSpec", "RecordStore", "content_checksum"]
 
 RECORD_ROOT = os.path.join("results", "runs")
 _NAME = re.compile(r"^[A-Za-z0-9][A-Za-z0-9._+()-]*$")  # safe as one path component
@@ -47,6 +50,14 @@ def _canonical(obj: Any) -> str:
 
 def _sha(obj: Any) -> str:
     return hashlib.sha256(_canonical(obj).encode()).hexdigest()
+
+
+def content_checksum(record: dict[str, Any]) -> str:
+    """The sha256 (hex) of a record's canonical JSON without its ``checksum`` field (non-finite
+    floats allowed, as records may hold them)."""
+    body = {k: v for k, v in record.items() if k != "checksum"}
+    text = json.dumps(body, sort_keys=True, separators=(",", ":"))
+    return hashlib.sha256(text.encode()).hexdigest()
 
 
 @dataclass(frozen=True)
@@ -166,6 +177,10 @@ class RecordStore:
         """Why ``record`` (parsed JSON) is not ``spec``'s finished run; None if it is."""
         if not isinstance(record, dict) or record.get("format") != RESULT_FORMAT:
             return f"not a {RESULT_FORMAT} record"
+        if "checksum" not in record:
+            return "no content checksum"
+        if record["checksum"] != content_checksum(record):
+            return "content does not match its checksum (edited or corrupted)"
         try:
             result = RunResult.from_dict(record)
         except (KeyError, TypeError, ValueError, IndexError) as err:
@@ -214,8 +229,10 @@ class RecordStore:
         os.makedirs(folder, exist_ok=True)
         tmp = os.path.join(folder, f".{name}.tmp-{self.host}-{self.pid}")
         try:
+            record = result.to_dict()
+            record["checksum"] = content_checksum(record)
             with open(tmp, "w") as fh:
-                fh.write(result.to_json())
+                fh.write(json.dumps(record))
                 fh.flush()
                 os.fsync(fh.fileno())
             os.replace(tmp, path)

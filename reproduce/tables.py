@@ -37,8 +37,8 @@ from reproduce.budgets import BudgetLevel
 from reproduce.experiments import Experiment
 from reproduce.runner import RunSpec
 
-__all__ = ["score", "summarise", "sign_checks", "outcome", "min_rank_sum_p", "to_markdown",
-           "to_latex", "golden_note", "METRIC_NAMES", "DECIMALS", "OUTCOMES"]
+__all__ = ["score", "golden_for", "summarise", "sign_checks", "outcome", "min_rank_sum_p",
+           "to_markdown", "to_latex", "golden_note", "METRIC_NAMES", "DECIMALS", "OUTCOMES"]
 
 METRIC_NAMES = {"eps_star": "ε*", "eps_bar": "ε̄"}
 _METRICS = {"eps_star": eps_star, "eps_bar": eps_bar}
@@ -51,7 +51,7 @@ def _uses_golden_point(task: str) -> bool:
     return spec.kind == "mmsd" and spec.golden is not None
 
 
-def _golden(task: str, i: int, result: RunResult) -> float | tuple[float, ...]:
+def golden_for(task: str, i: int, result: RunResult) -> float | tuple[float, ...]:
     """The golden value ε is measured against: MuJoCo's hyperplane value, MMSD's golden point
     (for the run's own simulator options)."""
     spec = envs.task_spec(task)
@@ -77,7 +77,7 @@ def score(exp: Experiment, budget: BudgetLevel, seeds: Sequence[int],
                 if result is None:
                     continue
                 F = np.asarray(result.ep_objectives, dtype=float)
-                golden = _golden(task, i, result)
+                golden = golden_for(task, i, result)
                 for metric in exp.metrics:
                     value = (_METRICS[metric](F, i, golden, spec_t.eps_scale)
                              if len(F) else math.nan)

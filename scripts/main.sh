@@ -1,11 +1,14 @@
 #!/usr/bin/env bash
 # Set up (scripts/setup.sh) and run the suite's main job, Table 6 of the paper:
-# `python -m reproduce.table6`, by default at the smoke budget (minutes here). Arguments replace
-# the default, e.g. `bash scripts/main.sh --budget small` (hours on 2 cores; resumable).
+# `python -m reproduce.table6`. With no arguments it trains the smoke grid (minutes here) into the
+# git-ignored folder local/ (records in local/runs, tables in local/smoke), so a fresh clone stays
+# clean and the committed results/ are untouched. Arguments replace that default, e.g.
+# `bash scripts/main.sh --budget small` (B = 5x10^5 env steps per policy, 5 seeds; about a day on
+# 2 cores; resumable; records under results/runs/small, tables under results/small).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bash scripts/setup.sh
 if [ "$#" -eq 0 ]; then
-  set -- --budget smoke
+  set -- --budget smoke --runs local/runs --out local/smoke
 fi
 .venv/bin/python -m reproduce.table6 "$@"

@@ -31,7 +31,8 @@ def uninterrupted(tmp_path_factory):
 
 
 def test_table_outputs_are_well_formed_and_name_their_command(uninterrupted):
-    out = uninterrupted / "out_a"
+    out = uninterrupted / "out_a" / "partial"  # --only: a partial grid, never the whole one's
+    assert not (uninterrupted / "out_a" / "table7.csv").exists()
     assert check_outputs.problems("table7", str(out), ["MO-Swimmer-v2"]) == []
     t = pd.read_csv(out / "table7.csv")
     # PBMORL, PGMORL and RA on both preferences, two metrics; the paper's values beside ours
@@ -51,13 +52,13 @@ def test_figures_and_plot_front_draw_from_the_stored_records(uninterrupted, monk
     monkeypatch.setattr(runner, "execute", no_new_runs)
     assert fig7.main(_args(uninterrupted, "a")) == 0
     for ext in ("png", "pdf"):
-        assert os.path.getsize(uninterrupted / "out_a" / f"fig7.{ext}") > 1000
+        assert os.path.getsize(uninterrupted / "out_a" / "partial" / f"fig7.{ext}") > 1000
     records = sorted(glob.glob(str(uninterrupted / "runs_a" / "smoke" / "*" / "*" / "*.json")))
     out = uninterrupted / "fronts.png"
     assert plot_front.main([*records, "--out", str(out), "--all-points"]) == 0
     assert out.exists() and (uninterrupted / "fronts.pdf").exists()
     with pytest.raises(SystemExit):
-        plot_front.main([str(uninterrupted / "out_a" / "table7.csv")])
+        plot_front.main([str(uninterrupted / "out_a" / "partial" / "table7.csv")])
 
 
 def test_a_grid_killed_midway_resumes_to_the_same_table(uninterrupted):
@@ -76,8 +77,8 @@ def test_a_grid_killed_midway_resumes_to_the_same_table(uninterrupted):
     done = glob.glob(str(runs / "smoke" / "*" / "*" / "*.json"))
     assert 1 <= len(done) < 4, "kill the grid after its first record, before its last"
     assert table7.main(_args(tmp, "b")) == 0
-    a = pd.read_csv(tmp / "out_a" / "table7.csv")
-    b = pd.read_csv(tmp / "out_b" / "table7.csv")
+    a = pd.read_csv(tmp / "out_a" / "partial" / "table7.csv")
+    b = pd.read_csv(tmp / "out_b" / "partial" / "table7.csv")
     pd.testing.assert_frame_equal(a, b)
     assert not glob.glob(str(runs / "**" / "*.lock"), recursive=True)
     assert not glob.glob(str(runs / "**" / ".*tmp*"), recursive=True)
@@ -99,7 +100,7 @@ def test_no_run_tabulates_finished_records_only(uninterrupted, monkeypatch, tmp_
     assert table7.main(args) == 0
     md = (tmp_path / "out" / "partial" / "table7.md").read_text()
     assert "**Partial**: 2 of 4 runs" in md
-    full = pd.read_csv(uninterrupted / "out_a" / "table7.csv")
+    full = pd.read_csv(uninterrupted / "out_a" / "partial" / "table7.csv")
     part = pd.read_csv(tmp_path / "out" / "partial" / "table7.csv")
     keys = ["task", "preferred_objective", "algorithm", "metric"]
     merged = part.merge(full, on=keys, suffixes=("", "_full"))

@@ -5,5 +5,6 @@ Modules: :mod:`~pbmorl.interactive.app` (the command, ``python -m pbmorl.interac
 :mod:`~pbmorl.interactive.server` (127.0.0.1-only HTTP server with a session token),
 :mod:`~pbmorl.interactive.page` (the page, no external assets),
 :mod:`~pbmorl.interactive.session` (the session directory and resume by deterministic replay),
+:mod:`~pbmorl.interactive.lock` (one process per session directory),
 :mod:`~pbmorl.interactive.render` (offscreen rollout videos as GIFs).
 """

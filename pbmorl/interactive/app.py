@@ -11,6 +11,11 @@ training time up to that question). When the run ends the page lists the preferr
 their videos and policy files; the server keeps serving until "Close session" or Ctrl-C
 (``--exit-when-done`` exits at once). ``--console`` answers at the terminal instead (the console
 decision maker, with the same session log), for machines without a browser.
+
+One process per session: the command locks the session directory (:mod:`pbmorl.interactive.lock`)
+before it writes anything or binds a port; a second command on the same ``--session`` exits
+with status 3 and a message naming the holder's pid and host. The lock is released on exit,
+Ctrl-C and SIGTERM (SIGTERM and SIGHUP are handled as Ctrl-C), and by the OS if the process dies.
 """
 
 from __future__ import annotations
@@ -18,12 +23,17 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import signal
 import sys
+import threading
 import time
 
 os.environ.setdefault("MUJOCO_GL", "egl")
 
-__all__ = ["main", "objective_units"]
+__all__ = ["main", "objective_units", "axis_labels", "page_info", "finished_fields",
+           "EXIT_BUSY"]
+
+EXIT_BUSY = 3  # the session is in use by another process
 
 
 def objective_units(task_id: str) -> list[str]:
@@ -35,6 +45,34 @@ def objective_units(task_id: str) -> list[str]:
     if spec.kind == "mmsd":
         return ["(return, 0 to 1)"] * spec.n_obj
     return ["(Σ m/s)" if "speed" in n else "(Σ reward)" for n in spec.objective_names]
+
+
+def axis_labels(names: list[str], units: list[str]) -> list[str]:
+    """The page chart's axis titles: each objective's name with its unit, e.g. "speed (Σ m/s)"."""
+    return [f"{n} {u}".strip() for n, u in zip(names, list(units) + [""] * len(names),
+                                                  strict=False)]
+
+
+def page_info(task_id: str, n_queries: int, budget: int, seed: int) -> dict:
+    """The run's constants the page shows: objective names, units and the chart's axis titles."""
+    import envs
+
+    names = list(envs.task_spec(task_id).objective_names)
+    units = objective_units(task_id)
+    return {"task": task_id, "objectives": names, "units": units,
+            "axes": axis_labels(names, units), "n_queries": int(n_queries),
+            "budget": int(budget), "seed": int(seed)}
+
+
+def finished_fields(session, result) -> dict:
+    """The state the page shows when the run is over: no more questions, where the results are."""
+    result_path, final_dir = session.path("result.json"), session.path("final")
+    n, m = len(result.queries), len(result.ep_objectives)
+    return {"phase": "finished", "queries_used": n, "env_steps": result.train_env_steps,
+            "question": None,
+            "message": f"done: {n} answers, {m} EP policies; result saved in {result_path}",
+            "done": {"answers": n, "ep": m, "session": session.root, "result": result_path,
+                     "final": final_dir + os.sep}}
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -62,8 +100,47 @@ def _parser() -> argparse.ArgumentParser:
     return p
 
 
+def _interrupt(signum, frame) -> None:
+    raise KeyboardInterrupt(signal.Signals(signum).name)
+
+
+def _take(lock) -> None:
+    """Take the session's lock (SessionBusyError when another process holds it)."""
+    note = lock.acquire()
+    if note:
+        print(note, file=sys.stderr, flush=True)
+
+
 def main(argv: list[str] | None = None) -> int:
     a = _parser().parse_args(argv)
+    if a.host != "127.0.0.1":
+        print(f"error: the server binds 127.0.0.1 only, not {a.host}", file=sys.stderr)
+        return 2
+    from pbmorl.interactive.lock import SessionBusyError, SessionLock
+
+    handlers = {}  # SIGTERM/SIGHUP as Ctrl-C, so the cleanup (the lock) runs; an ignored
+    if threading.current_thread() is threading.main_thread():  # one (nohup) stays ignored
+        for sig in (signal.SIGTERM, signal.SIGHUP):
+            if signal.getsignal(sig) is signal.SIG_DFL:
+                handlers[sig] = signal.signal(sig, _interrupt)
+    lock = SessionLock(a.session)
+    try:
+        if os.path.isdir(a.session):  # before the slow imports: a second process stops at once
+            _take(lock)
+        return _run(a, lock)
+    except SessionBusyError as err:
+        print(f"error: {err}", file=sys.stderr, flush=True)
+        return EXIT_BUSY
+    except KeyboardInterrupt:
+        print("interrupted; rerun the same command to resume", flush=True)
+        return 0
+    finally:
+        lock.release()
+        for sig, handler in handlers.items():
+            signal.signal(sig, handler)
+
+
+def _run(a: argparse.Namespace, lock) -> int:
     from pbmorl.algorithm import PBMORL
     from pbmorl.decision import ConsoleDM
     from pbmorl.interactive.dm import LoggedDM, WebDM
@@ -71,9 +148,6 @@ def main(argv: list[str] | None = None) -> int:
     from pbmorl.interactive.session import Session, SessionMismatchError
     from pbmorl.interface import Budget, RunResult, RunStoppedError
 
-    if a.host != "127.0.0.1":
-        print(f"error: the server binds 127.0.0.1 only, not {a.host}", file=sys.stderr)
-        return 2
     config = json.loads(a.config) if a.config else None
     if a.queries is not None:
         config = {**(config or {}), "n_queries": a.queries}
@@ -91,6 +165,9 @@ def main(argv: list[str] | None = None) -> int:
     except (ValueError, TypeError, KeyError) as err:
         print(f"error: {err}", file=sys.stderr)
         return 2
+    if not lock.held:  # a new session directory
+        os.makedirs(a.session, exist_ok=True)
+        _take(lock)
     try:
         exists = os.path.exists(os.path.join(a.session, "run.json"))
         session = Session(a.session, {
@@ -125,10 +202,8 @@ def main(argv: list[str] | None = None) -> int:
         print(f"done: {len(result.ep_objectives)} EP policies; result in {result_path}")
         return 0
 
-    info = {"task": args["task"], "objectives": list(spec.objective_names),
-            "units": objective_units(args["task"]), "n_queries": n_queries,
-            "budget": int(args["budget"]), "seed": int(args["seed"])}
-    state = SessionState(session, info)
+    state = SessionState(session, page_info(args["task"], n_queries, int(args["budget"]),
+                                            int(args["seed"])))
     port = a.port
     if not port and os.path.exists(session.path("server.json")):
         port = int(session.read_json("server.json").get("port", 0))
@@ -151,10 +226,7 @@ def main(argv: list[str] | None = None) -> int:
                          catching_up=len(session.answers))
             result = run(WebDM(session, state, top=a.top, video=video))
             result.save(result_path)
-        state.update(phase="finished", queries_used=len(result.queries),
-                     env_steps=result.train_env_steps,
-                     message=f"done: {len(result.queries)} answers, "
-                             f"{len(result.ep_objectives)} EP policies; result.json saved")
+        state.update(**finished_fields(session, result))
         print(f"done: result in {result_path}", flush=True)
         if not a.exit_when_done:
             while not state.stopped:

@@ -2,7 +2,10 @@
 
 Element ids a scripted person (the browser test) relies on: ``#phase``, ``#question`` (with
 ``data-index``), ``#left`` / ``#right`` (with ``data-f``: the exact objective vector as JSON),
-the buttons ``#left-better``, ``#indifferent``, ``#right-better``, ``#final`` and ``#close``.
+the buttons ``#left-better``, ``#indifferent``, ``#right-better``, ``#final`` and ``#close``;
+``#done`` (shown when the run is over: no more questions, where the results were saved) and the
+EP chart ``#ep`` with its axis titles ``#ep-xlabel`` / ``#ep-ylabel`` (objective name and unit,
+from the state's ``info.axes``).
 """
 
 __all__ = ["PAGE"]
@@ -20,17 +23,21 @@ td,th{padding:.15em .6em;border-bottom:1px solid #ddd;text-align:right}
 #final .final-policy{display:inline-block;vertical-align:top;margin:.3em}
 #ep-note{max-width:300px;font-size:.8em}
 #status{background:#f4f4f4;padding:.4em;border-radius:4px}
+#done{background:#e6f4e6;border:2px solid #2a2;padding:.6em;border-radius:6px;margin:.6em 0}
+#done code{word-break:break-all}
+#ep text{font-size:11px;fill:#333}
 </style></head><body>
-<h1>Which policy do you prefer?</h1>
+<h1 id="title">Which policy do you prefer?</h1>
 <div id="status"><span id="phase">loading…</span> · queries <span id="queries">0</span> of
 <span id="budget">?</span> · env steps <span id="steps">0</span> · <span id="message"></span></div>
+<div id="done" hidden></div>
 <div id="question" data-index="">
  <div class="cards">
   <div class="card" id="left" data-f=""><h2>Left</h2><div class="video" id="left-video"></div>
    <div id="left-values"></div></div>
   <div class="card" id="right" data-f=""><h2>Right</h2><div class="video" id="right-video"></div>
    <div id="right-values"></div></div>
-  <div class="card"><h2>Current EP</h2><svg id="ep" width="300" height="240"></svg>
+  <div class="card"><h2 id="ep-title">Current EP</h2><svg id="ep" width="340" height="280"></svg>
    <div id="ep-note"></div></div>
  </div>
  <div id="buttons"><button id="left-better" disabled>Left is better</button>
@@ -63,24 +70,69 @@ function setVideo(el, side){
     img.width = 240; img.height = 180; img.alt = "rollout video"; el.appendChild(img);}
   else el.textContent = side.note || "no video";
 }
+const SVG = "http://www.w3.org/2000/svg";
+function axes(){  // the axis titles: objective names with their units
+  if (info && info.axes) return info.axes;
+  const names = (info && info.objectives) || ["f1", "f2"];
+  return names.map((n, i) => (n + " " + (units()[i] || "")).trim());
+}
+function tick(v){return String(Number(Number(v).toPrecision(3)))}
+function el(svg, tag, attrs, text){
+  const e = document.createElementNS(SVG, tag);
+  for (const k in attrs) e.setAttribute(k, attrs[k]);
+  if (text !== undefined) e.textContent = text;
+  svg.appendChild(e); return e;
+}
+function range(vs){
+  let lo = Math.min(...vs), hi = Math.max(...vs);
+  if (hi === lo){const d = Math.abs(lo) * 0.05 || 1; lo -= d; hi += d;}
+  const pad = 0.05 * (hi - lo); return [lo - pad, hi + pad];
+}
 function plot(ep, pair){
   const svg = $("ep"); svg.textContent = "";
-  if (!ep.length) return;
+  if (!ep.length){$("ep-note").textContent = "no EP policies yet"; return;}
+  const L = 62, R = 330, T = 10, B = 228;  // the plot area inside the 340x280 chart
   const pts = ep.concat(pair || []);
-  const xs = pts.map(p => p[0]), ys = pts.map(p => p[1]);
-  const x0 = Math.min(...xs), x1 = Math.max(...xs), y0 = Math.min(...ys), y1 = Math.max(...ys);
-  const sx = v => 20 + 260 * (x1 > x0 ? (v - x0) / (x1 - x0) : .5);
-  const sy = v => 220 - 200 * (y1 > y0 ? (v - y0) / (y1 - y0) : .5);
-  const dot = (p, r, c) => {const e = document.createElementNS("http://www.w3.org/2000/svg", "circle");
-    e.setAttribute("cx", sx(p[0])); e.setAttribute("cy", sy(p[1])); e.setAttribute("r", r);
-    e.setAttribute("fill", c); svg.appendChild(e);};
+  const [x0, x1] = range(pts.map(p => p[0])), [y0, y1] = range(pts.map(p => p[1]));
+  const sx = v => L + (R - L) * (v - x0) / (x1 - x0);
+  const sy = v => B - (B - T) * (v - y0) / (y1 - y0);
+  el(svg, "line", {x1: L, y1: B, x2: R, y2: B, stroke: "#333"});  // x axis
+  el(svg, "line", {x1: L, y1: B, x2: L, y2: T, stroke: "#333"});  // y axis
+  for (const f of [0, 0.5, 1]){
+    const xv = x0 + f * (x1 - x0), yv = y0 + f * (y1 - y0);
+    el(svg, "line", {x1: sx(xv), y1: B, x2: sx(xv), y2: B + 4, stroke: "#333"});
+    el(svg, "text", {x: sx(xv), y: B + 16, "text-anchor": f ? (f < 1 ? "middle" : "end") : "start",
+      class: "tick-x"}, tick(xv));
+    el(svg, "line", {x1: L - 4, y1: sy(yv), x2: L, y2: sy(yv), stroke: "#333"});
+    el(svg, "text", {x: L - 6, y: sy(yv) + 4, "text-anchor": "end", class: "tick-y"}, tick(yv));
+  }
+  const ax = axes();
+  el(svg, "text", {id: "ep-xlabel", x: (L + R) / 2, y: 268, "text-anchor": "middle"}, ax[0]);
+  el(svg, "text", {id: "ep-ylabel", x: 0, y: 0, "text-anchor": "middle",
+    transform: "translate(12," + (T + B) / 2 + ") rotate(-90)"}, ax[1]);
+  const dot = (p, r, c) => el(svg, "circle", {cx: sx(p[0]), cy: sy(p[1]), r: r, fill: c});
   ep.forEach(p => dot(p, 3, "#888"));
   if (pair){dot(pair[0], 7, "#1f77b4"); dot(pair[1], 7, "#ff7f0e");}
-  const names = (info && info.objectives) || ["f1", "f2"];
-  $("ep-note").textContent = "x: " + names[0] + " " + fmt(x0) + " to " + fmt(x1) + ", y: " +
-    names[1] + " " + fmt(y0) + " to " + fmt(y1) +
-    (names.length > 2 ? " (first two of " + names.length + " objectives)" : "") +
-    "; blue = left, orange = right";
+  $("ep-note").textContent = "grey: the EP's policies" + (pair ? "; blue = left, orange = right" : "") +
+    (ax.length > 2 ? " (the first two of " + ax.length + " objectives)" : "");
+}
+function finished(s){  // the run is over: say so, and where the results are
+  const d = s.done, box = $("done");
+  $("title").textContent = "The run is over"; document.title = "PBMORL: the run is over";
+  $("ep-title").textContent = "Final EP";
+  box.hidden = false;
+  const key = JSON.stringify(d || null); if (box.dataset.key === key) return; box.dataset.key = key;
+  const p = (t) => {const e = document.createElement("p"); e.textContent = t; box.appendChild(e); return e;};
+  const code = (e, t) => {const c = document.createElement("code"); c.textContent = t; e.appendChild(c);};
+  box.textContent = "";
+  const h = document.createElement("h2"); h.textContent = "The run is over: no more questions."; box.appendChild(h);
+  if (!d){p("Training has ended and no more questions will be asked."); return;}
+  p("Training has ended after " + d.answers + " answers; no more questions will be asked. " +
+    "The EP has " + d.ep + " policies.");
+  code(p("The result (the EP and every answer) was saved in "), d.result);
+  code(p("The preferred policies (policy files and videos, listed below) are in "), d.final);
+  p("You can close this page. \"Close session\" stops the server; running the same command " +
+    "again shows this page again without training.");
 }
 function render(s){
   info = s.info;
@@ -104,6 +156,7 @@ function render(s){
   for (const id of ["left", "right", "buttons"])  // at the end: the EP and the final list
     $(id).style.display = s.phase === "finished" ? "none" : "";
   plot(s.ep, qn ? [qn.left.F, qn.right.F] : null);
+  if (s.phase === "finished") finished(s);
   const top = $("top"); top.textContent = "";
   if (s.top.length){
     const h = top.insertRow(); h.innerHTML = "<th>rank</th><th>objectives</th><th>utility mean</th><th>sd</th>";

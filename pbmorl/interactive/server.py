@@ -79,8 +79,12 @@ class SessionState:
     def stop(self) -> None:
         with self.cond:
             self.stopped = True
-            self.data.update(phase="stopped" if self.data["phase"] != "finished" else "finished",
-                             message="session closed; run the same command again to resume")
+            if self.data["phase"] == "finished":
+                self.data.update(message="session closed; the run is over (its results stay in "
+                                         f"{self.session.root})")
+            else:
+                self.data.update(phase="stopped",
+                                 message="session closed; run the same command again to resume")
             self.cond.notify_all()
 
     def submit(self, body: Any) -> tuple[int, dict[str, Any]]:

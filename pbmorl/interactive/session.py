@@ -10,6 +10,8 @@ Layout of ``DIR``::
     result.json        the RunResult when the run has ended
     token              the session token (mode 0600), made with ``secrets.token_urlsafe``
     server.json        the running server's URL (with the token; mode 0600)
+    lock               while a process uses the session: its pid and host (see
+                       :mod:`pbmorl.interactive.lock`; one process per session)
 
 The token belongs to the session, not to one server start, so a page left open in the browser
 keeps working when the server is restarted (at the same port when it is free).
