@@ -44,7 +44,7 @@ import envs
 from pbmorl.decision import a_priori_weights
 from pbmorl.interface import Budget, RunResult
 from pbmorl.moppo import MOPPO, MOPPOConfig, WithMOPPO
-from pbmorl.recording import STOPS, RunRecorder
+from pbmorl.recording import STOPS, RunRecorder, slot_snapshots
 from pbmorl.weights import das_dennis
 
 __all__ = ["METAMORL", "METAMORLConfig"]
@@ -127,6 +127,7 @@ class METAMORL:
                      total_iterations=meta_steps * cfg.inner_iterations,
                      env_options=cfg.env_options)
         rec = RunRecorder(self.name, task_id, seed, budget, cfg, m)
+        keep = slot_snapshots(meta, cfg.env_options)  # the EP's policies (then the fine-tuned)
         rec.extra.update({"meta_steps": meta_steps, "fine_tuning_iterations": fine_iters,
                           "weights": w_dm.tolist()})
         fresh = meta.snapshot(0)  # before any update: zero Adam state
@@ -143,7 +144,7 @@ class METAMORL:
                     step = meta.step()
                     rec.train_env_steps += step.train_env_steps
                     rec.record(step.objectives, step.weights, it, step.eval_env_steps,
-                           measures=step.measures)
+                               measures=step.measures, snapshot=keep)
                     it += 1
                     bar.update(1)
                 adapted = _meta_state(meta)
@@ -153,6 +154,7 @@ class METAMORL:
                          total_iterations=fine_iters, env_options=cfg.env_options)
             fine.restore(0, {**fresh, **state})  # θ with fresh Adam state
             fine.set_weight(0, w_dm)
+            keep = slot_snapshots(fine, cfg.env_options)
             before, eval_steps = fine.evaluate()
             rec.eval_env_steps += eval_steps
             rec.extra["meta_policy_objectives"] = before[0].tolist()
@@ -160,7 +162,7 @@ class METAMORL:
                 step = fine.step()
                 rec.train_env_steps += step.train_env_steps
                 rec.record(step.objectives, step.weights, it, step.eval_env_steps,
-                           measures=step.measures)
+                           measures=step.measures, snapshot=keep)
                 it += 1
                 bar.update(1)
             rec.extra["adapted_policy_objectives"] = step.objectives[0].tolist()

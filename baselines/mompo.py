@@ -36,7 +36,7 @@ from pbmorl.interface import Budget, RunResult
 from pbmorl.moppo import MOPPO, MOPPOConfig, WithMOPPO
 from pbmorl.moppo.optim import clip_grad_norm_per_slot
 from pbmorl.moppo.update import NonFiniteLossError, UpdateStats
-from pbmorl.recording import STOPS, RunRecorder
+from pbmorl.recording import STOPS, RunRecorder, slot_snapshots
 
 __all__ = ["MOMPO", "MOMPOConfig", "temperature", "improved_weights"]
 
@@ -169,6 +169,7 @@ class MOMPO:
         rule = _MOMPORule(eps, cfg)
         trainer.update_rule = rule
         rec = RunRecorder(self.name, task_id, seed, budget, cfg, m)
+        keep = slot_snapshots(trainer, cfg.env_options)  # the EP's policies
         rec.extra.update({"epsilon": eps.tolist(), "weights": w.tolist()})
         try:
             for it in tqdm(range(iterations), desc=f"MOMPO {task_id} seed {seed}",
@@ -176,7 +177,7 @@ class MOMPO:
                 step = trainer.step()
                 rec.train_env_steps += step.train_env_steps
                 rec.record(step.objectives, step.weights, it, step.eval_env_steps,
-                           measures=step.measures)
+                           measures=step.measures, snapshot=keep)
         except STOPS as err:  # a clean stop keeps everything recorded so far
             raise rec.stopped(err) from err
         rec.extra["updates"] = rule.history

@@ -49,7 +49,7 @@ import envs
 from pbmorl.decision import Answer, ask
 from pbmorl.interface import Budget, RunResult
 from pbmorl.moppo import MOPPO, MOPPOConfig, WithMOPPO
-from pbmorl.recording import STOPS, RunRecorder
+from pbmorl.recording import STOPS, RunRecorder, slot_snapshots
 
 __all__ = ["MORAL", "MORALConfig", "BradleyTerryPosterior"]
 
@@ -153,6 +153,7 @@ class MORAL:
         trainer = MOPPO(task_id, posterior.mean_weight()[None], moppo_cfg, seed=seed,
                         total_iterations=iterations, env_options=cfg.env_options)
         rec = RunRecorder(self.name, task_id, seed, budget, cfg, m)
+        keep = slot_snapshots(trainer, cfg.env_options)  # the EP's policies
         schedule = [k * total // (cfg.n_queries + 2) for k in range(1, cfg.n_queries + 1)]
         rng = np.random.default_rng(np.random.SeedSequence([seed, 11]))
         rec.extra["weights"] = []
@@ -163,7 +164,7 @@ class MORAL:
                 step = trainer.step()
                 rec.train_env_steps += step.train_env_steps
                 rec.record(step.objectives, step.weights, it, step.eval_env_steps,
-                           measures=step.measures)
+                           measures=step.measures, snapshot=keep)
                 episodes = list(trainer.collector.episode_returns[0])
                 new = trainer.collector.returns_since(0, seen)
                 # candidates: this rollout's episodes, or the latest ones if it ended fewer than 2

@@ -41,7 +41,7 @@ from pbmorl.moppo.gae import gae
 from pbmorl.moppo.policy import Conditioned
 from pbmorl.moppo.rollout import RolloutBuffer
 from pbmorl.moppo.update import UpdateStats, ppo_update
-from pbmorl.recording import STOPS, RunRecorder
+from pbmorl.recording import STOPS, RunRecorder, slot_snapshots
 from pbmorl.weights import das_dennis
 
 __all__ = ["MORLAdaptation", "MORLAdaptationConfig", "envelope_values", "envelope_targets"]
@@ -159,6 +159,7 @@ class MORLAdaptation:
         rule = _EnvelopeRule(cfg.extra_candidates, rng)
         trainer.update_rule = rule
         rec = RunRecorder(self.name, task_id, seed, budget, cfg, m)
+        keep = slot_snapshots(trainer, cfg.env_options)  # the EP's policies (conditioned on w_dm)
         rec.extra.update({"iterations": iters, "weights": w_dm.tolist()})
         bar = tqdm(total=iters, disable=not progress, unit="it",
                    desc=f"MORL-Adaptation {task_id} seed {seed}")
@@ -168,7 +169,7 @@ class MORLAdaptation:
                 rule.beta = cfg.beta_start + (1.0 - cfg.beta_start) * j / max(iters - 1, 1)
                 step = trainer.step()
                 rec.train_env_steps += step.train_env_steps
-                rec.record(step.objectives, w_dm[None], j, step.eval_env_steps)
+                rec.record(step.objectives, w_dm[None], j, step.eval_env_steps, snapshot=keep)
                 bar.update(1)
             front = []
             for w in das_dennis(m, 5):

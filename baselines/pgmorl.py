@@ -41,7 +41,7 @@ from pbmorl.buffers import PerformanceBuffers
 from pbmorl.interface import Budget, RunResult
 from pbmorl.metrics import hypervolume, sparsity
 from pbmorl.moppo import MOPPO, MOPPOConfig, WithMOPPO
-from pbmorl.recording import STOPS, RunRecorder
+from pbmorl.recording import STOPS, RunRecorder, slot_snapshots
 from pbmorl.weights import das_dennis
 
 __all__ = ["PGMORL", "PGMORLConfig", "hyperbolic", "fit_hyperbolic", "PredictionModel",
@@ -192,6 +192,7 @@ class PGMORL:
         trainer = MOPPO(task_id, weights, moppo_cfg, seed=seed,
                         total_iterations=warm + generations * gen, env_options=cfg.env_options)
         rec = RunRecorder(self.name, task_id, seed, budget, cfg, m, allow_negative=False)
+        keep = slot_snapshots(trainer, cfg.env_options)  # the EP's policies
         model, buffers = PredictionModel(m), PerformanceBuffers(m)
         rng = np.random.default_rng(np.random.SeedSequence([seed, 13]))
         bar = tqdm(total=warm + generations * gen, disable=not progress, unit="it",
@@ -204,7 +205,7 @@ class PGMORL:
                 step = trainer.step()
                 rec.train_env_steps += step.train_env_steps
                 rec.record(step.objectives, step.weights, it, step.eval_env_steps,
-                           measures=step.measures)
+                           measures=step.measures, snapshot=keep)
                 it += 1
                 bar.update(1)
                 bar.set_postfix(env_steps=rec.train_env_steps, ep=len(rec.archive))

@@ -22,7 +22,7 @@ from tqdm import tqdm
 import envs
 from pbmorl.interface import Budget, RunResult
 from pbmorl.moppo import MOPPO, MOPPOConfig, WithMOPPO
-from pbmorl.recording import STOPS, RunRecorder
+from pbmorl.recording import STOPS, RunRecorder, slot_snapshots
 from pbmorl.weights import das_dennis
 
 __all__ = ["RA", "RAConfig"]
@@ -64,6 +64,7 @@ class RA:
         trainer = MOPPO(task_id, weights, moppo_cfg, seed=seed, total_iterations=iterations,
                         env_options=cfg.env_options)
         rec = RunRecorder(self.name, task_id, seed, budget, cfg, spec.n_obj)
+        keep = slot_snapshots(trainer, cfg.env_options)  # the EP's policies
         bar = tqdm(range(iterations), desc=f"RA {task_id} seed {seed}", disable=not progress,
                    unit="it")
         for it in bar:
@@ -73,6 +74,6 @@ class RA:
                 raise rec.stopped(err) from err
             rec.train_env_steps += step.train_env_steps
             rec.record(step.objectives, step.weights, it, step.eval_env_steps,
-                           measures=step.measures)
+                           measures=step.measures, snapshot=keep)
             bar.set_postfix(env_steps=rec.train_env_steps, ep=len(rec.archive))
         return rec.result()

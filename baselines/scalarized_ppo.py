@@ -28,7 +28,7 @@ import envs
 from pbmorl.interface import Budget, RunResult
 from pbmorl.moppo import MOPPO, MOPPOConfig, WithMOPPO
 from pbmorl.moppo.evaluate import Evaluator
-from pbmorl.recording import STOPS, RunRecorder
+from pbmorl.recording import STOPS, RunRecorder, slot_snapshots
 from pbmorl.snapshots import encode_policy
 
 __all__ = ["ScalarizedPPO", "ScalarizedPPOConfig", "RSL_RL_PPO"]
@@ -117,7 +117,8 @@ class ScalarizedPPO:
         assert F is not None
         # the output is the final policy (a scalarised method returns one policy)
         final = rec.points[-1].measures
-        rec.archive.offer(F, weight, [{"measures": final}])
+        rec.offer(F, weight, [{"measures": final}],
+                  snapshot=slot_snapshots(trainer, options, eval_env_options={}))
         rec.extra["chosen"] = {"objectives": F[0].tolist(), "measures": final,
                                "policy": encode_policy(trainer.snapshot(0))}
         return rec.result()

@@ -12,6 +12,14 @@ stays in ``meta``), plus ``source`` (JSON: the simulator options and the evaluat
 seed and episode count) and, for a conditioned policy, ``eval/condition``. :func:`restore_policy`
 loads one into a trainer's slot (with a fresh optimiser state). :meth:`RunRecorder.result` hands
 them over as :attr:`RunResult.policies`, which the record store writes beside the record.
+
+What each algorithm keeps: every EP member's MOPPO policy for PBMORL (and its variants), RA,
+PGMORL(-lite), MOMPO, MORAL, META-MORL (the meta-phase policies, then the fine-tuned one) and
+MORL-Adaptation (its one conditioned network, with the DM's weight as ``eval/condition``);
+Scalarized PPO its one output policy (trained on a scalar reward: ``source`` records the
+simulator options, and the evaluation's, the task's objectives). Nothing for MOIA (open-loop
+action schedules, no policy network) and PD-MORL (TD3 actor-critics, not MOPPO slots): their
+records get no policies file.
 """
 
 from __future__ import annotations

@@ -19,6 +19,16 @@ the spec itself in ``extra["run_spec"]`` and its hash in ``extra["run_spec_hash"
   the same record. A lock of a dead process on this host is stale and is broken. A lock of a live
   process (or of another host: never broken, remove it by hand) is respected (what the grid then
   does: :func:`reproduce.runner.run_grid`'s ``locked``).
+- **EP policies.** Where a run kept the policies of its EP (:attr:`RunResult.policies`,
+  :mod:`pbmorl.recording`), :meth:`RecordStore.save` also writes ``<record>.policies.npz``
+  beside the record (``X.json`` → ``X.policies.npz``; :func:`policies_path`), before the record
+  and atomically like it (``.<name>.tmp-<host>-<pid>``, then a rename): an ``np.savez`` file,
+  loadable with ``allow_pickle=False``, holding ``format``, ``record_checksum`` (the record's
+  ``checksum``, so a policies file left from another run is recognised), ``members`` (the EP
+  indices with a policy) and, for every such EP member i (its index in ``ep_objectives``),
+  ``ep<i>/objectives`` and its policy's arrays as ``ep<i>/<key>``. A run that kept none leaves no
+  such file (a stale one is removed). Policies are optional: :meth:`RecordStore.load` never reads
+  them; :func:`load_policies` and :meth:`RecordStore.load_policies` do.
 """
 
 from __future__ import annotations
@@ -34,10 +44,15 @@ import warnings
 from dataclasses import asdict, dataclass, field, fields
 from typing import Any
 
+import numpy as np
+
 from pbmorl.interface import RESULT_FORMAT, RunResult
 from reproduce.budgets import check_protocol, folder_name, protocol_budget
 
-__all__ = ["RECORD_ROOT", "RunSpec", "RecordStore", "content_checksum"]
+__all__ = ["RECORD_ROOT", "RunSpec", "RecordStore", "content_checksum", "POLICIES_FORMAT",
+           "StoredPolicies", "policies_path", "write_policies", "load_policies"]
+
+POLICIES_FORMAT = "pbmorl-policies-v1"
 
 RECORD_ROOT = os.path.join("results", "runs")
 _NAME = re.compile(r"^[A-Za-z0-9][A-Za-z0-9._+()-]*$")  # safe as one path component
@@ -147,6 +162,82 @@ class RunSpec:
                 f"({folder_name(self.budget, self.protocol)})")
 
 
+# ---------------------------------------------------------------------------- EP policies
+def policies_path(record_path: str | os.PathLike) -> str:
+    """The policies file beside a record: ``X.json`` → ``X.policies.npz``."""
+    path = os.fspath(record_path)
+    return (path[:-5] if path.endswith(".json") else path) + ".policies.npz"
+
+
+def write_policies(path: str | os.PathLike, result: RunResult, checksum: str,
+                   tmp: str | None = None) -> bool:
+    """Write ``result.policies`` to ``path`` atomically (through ``tmp``, default
+    ``.<name>.tmp`` beside it); returns whether there was anything to write (nothing is written
+    otherwise)."""
+    policies = result.policies
+    F = np.asarray(result.ep_objectives, dtype=np.float64)
+    if not policies or all(p is None for p in policies):
+        return False
+    if len(policies) != len(F):
+        raise ValueError(f"{len(policies)} policies for {len(F)} EP members")
+    arrays: dict[str, np.ndarray] = {"format": np.array(POLICIES_FORMAT),
+                                     "record_checksum": np.array(checksum)}
+    members = [i for i, p in enumerate(policies) if p is not None]
+    arrays["members"] = np.array(members, dtype=np.int64)
+    for i in members:
+        arrays[f"ep{i}/objectives"] = F[i].copy()
+        for key, value in policies[i].items():  # type: ignore[union-attr]
+            arrays[f"ep{i}/{key}"] = np.asarray(value)
+    path = os.fspath(path)
+    folder, name = os.path.split(path)
+    tmp = tmp or os.path.join(folder, f".{name}.tmp")
+    try:
+        with open(tmp, "wb") as fh:  # a file object: savez adds no suffix
+            np.savez(fh, **arrays)
+            fh.flush()
+            os.fsync(fh.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
+    return True
+
+
+@dataclass(frozen=True)
+class StoredPolicies:
+    """An opened policies file: ``record_checksum`` (the record it was written with),
+    ``available`` (the EP indices with a policy) and, per loaded EP index, the member's arrays
+    (``objectives`` and its policy's keys, without the ``ep<i>/``)."""
+
+    path: str
+    record_checksum: str
+    available: tuple[int, ...]
+    members: dict[int, dict[str, np.ndarray]]
+
+
+def load_policies(path: str | os.PathLike, members: list[int] | None = None) -> StoredPolicies:
+    """Open a policies file without pickle (only the EP indices ``members``, default all).
+
+    Raises:
+        FileNotFoundError: no such file. ValueError: not a policies file.
+    """
+    path = os.fspath(path)
+    with np.load(path, allow_pickle=False) as data:
+        if "format" not in data.files or str(data["format"]) != POLICIES_FORMAT:
+            raise ValueError(f"{path} is not a {POLICIES_FORMAT} file")
+        present = [int(i) for i in data["members"]]
+        wanted = present if members is None else [i for i in members if i in present]
+        out: dict[int, dict[str, np.ndarray]] = {i: {} for i in wanted}
+        prefixes = {f"ep{i}/": i for i in wanted}
+        for key in data.files:
+            head, sep, rest = key.partition("/")
+            i = prefixes.get(head + sep)
+            if i is not None:
+                out[i][rest] = data[key]
+        return StoredPolicies(path, str(data["record_checksum"]), tuple(present), out)
+
+
 # ---------------------------------------------------------------------------- records and locks
 def _pid_alive(pid: int) -> bool:
     try:
@@ -219,11 +310,27 @@ class RecordStore:
         return None
 
     def _temps(self, spec: RunSpec) -> list[str]:
-        folder, name = os.path.split(self.path(spec))
-        return glob.glob(os.path.join(glob.escape(folder), f".{glob.escape(name)}.tmp-*"))
+        out = []
+        for path in (self.path(spec), self.policies_path(spec)):
+            folder, name = os.path.split(path)
+            out += glob.glob(os.path.join(glob.escape(folder), f".{glob.escape(name)}.tmp-*"))
+        return out
+
+    def policies_path(self, spec: RunSpec) -> str:
+        """Where ``spec``'s EP policies are kept (:func:`policies_path` of its record)."""
+        return policies_path(self.path(spec))
+
+    def load_policies(self, spec: RunSpec, members: list[int] | None = None
+                      ) -> StoredPolicies | None:
+        """``spec``'s EP policies (:func:`load_policies`), or None if it has no policies file."""
+        try:
+            return load_policies(self.policies_path(spec), members)
+        except FileNotFoundError:
+            return None
 
     def save(self, spec: RunSpec, result: RunResult) -> None:
-        """Write ``result`` as ``spec``'s record atomically (the caller holds the lock)."""
+        """Write ``result`` as ``spec``'s record atomically (the caller holds the lock), after
+        its EP policies where it kept them (module docstring)."""
         path = self.path(spec)
         folder, name = os.path.split(path)
         os.makedirs(folder, exist_ok=True)
@@ -231,6 +338,7 @@ class RecordStore:
         try:
             record = result.to_dict()
             record["checksum"] = content_checksum(record)
+            self._save_policies(spec, result, record["checksum"])
             with open(tmp, "w") as fh:
                 fh.write(json.dumps(record))
                 fh.flush()
@@ -240,6 +348,14 @@ class RecordStore:
             if os.path.exists(tmp):
                 os.unlink(tmp)
             raise
+
+    def _save_policies(self, spec: RunSpec, result: RunResult, checksum: str) -> None:
+        path = self.policies_path(spec)
+        folder, name = os.path.split(path)
+        tmp = os.path.join(folder, f".{name}.tmp-{self.host}-{self.pid}")
+        if not write_policies(path, result, checksum, tmp):
+            with _ignore_missing():  # another run's: never paired with this record
+                os.unlink(path)
 
     def _create(self, path: str) -> bool:
         try:
