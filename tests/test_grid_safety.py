@@ -148,3 +148,20 @@ def test_all_passes_each_module_only_its_own_tasks(tmp_path, capsys):
     for name in ("table2", "fig3", "table1", "table13", "fig2"):
         assert f"=== reproduce.{name}: skipped (none of its tasks in --only)" in printed
     assert "=== reproduce.table6 --budget smoke" in printed and "--only MO-Swimmer-v2" in printed
+
+
+def test_atomic_write_keeps_the_old_file_when_a_write_fails(tmp_path):
+    from pbmorl.atomic import atomic_write
+    path = tmp_path / "sub" / "record.json"
+    atomic_write(path, lambda fh: fh.write("old"))
+    assert path.read_text() == "old"
+
+    def torn(fh):
+        fh.write("half a rec")
+        raise OSError("disk full")
+
+    with pytest.raises(OSError, match="disk full"):
+        atomic_write(path, torn)
+    assert path.read_text() == "old" and os.listdir(path.parent) == ["record.json"]
+    atomic_write(path, lambda fh: fh.write(b"\x00new"), binary=True)
+    assert path.read_bytes() == b"\x00new"

@@ -18,6 +18,7 @@ import numpy as np
 import torch
 
 import envs
+from pbmorl.atomic import atomic_write
 from pbmorl.moppo.config import MOPPOConfig
 from pbmorl.moppo.evaluate import Evaluator
 from pbmorl.moppo.gae import gae, scalarize_advantages, tchebycheff_weights
@@ -292,9 +293,8 @@ class MOPPO:
 
     def save_slot(self, k: int, path: str | os.PathLike) -> None:
         """Write slot k's complete state to ``path`` (.npz, loadable without pickle)."""
-        tmp = f"{os.fspath(path)}.tmp.npz"
-        np.savez(tmp, **self.snapshot(k))
-        os.replace(tmp, path)
+        arrays = self.snapshot(k)
+        atomic_write(path, lambda fh: np.savez(fh, **arrays), binary=True)
 
     def load_slot(self, k: int, path: str | os.PathLike) -> dict:
         """Load a state written by :meth:`save_slot` into slot k; returns its metadata."""

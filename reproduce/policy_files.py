@@ -1,0 +1,85 @@
+"""EP policies beside a run record: ``X.policies.npz`` next to ``X.json``, one MOPPO snapshot per
+EP member (``ep<i>/...``) with the record's checksum, written atomically, read without pickle
+(:class:`reproduce.store.RecordStore` writes it; ``python -m reproduce.watch`` reads it)."""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass
+
+import numpy as np
+
+from pbmorl.atomic import atomic_write
+from pbmorl.interface import RunResult
+
+__all__ = ["POLICIES_FORMAT", "StoredPolicies", "policies_path", "write_policies",
+           "load_policies"]
+
+POLICIES_FORMAT = "pbmorl-policies-v1"
+
+
+def policies_path(record_path: str | os.PathLike) -> str:
+    """The policies file beside a record: ``X.json`` → ``X.policies.npz``."""
+    path = os.fspath(record_path)
+    return (path[:-5] if path.endswith(".json") else path) + ".policies.npz"
+
+
+def write_policies(path: str | os.PathLike, result: RunResult, checksum: str,
+                   tmp: str | None = None) -> bool:
+    """Write ``result.policies`` to ``path`` atomically (through ``tmp``, default
+    ``.<name>.tmp`` beside it); returns whether there was anything to write (nothing is written
+    otherwise)."""
+    policies = result.policies
+    F = np.asarray(result.ep_objectives, dtype=np.float64)
+    if not policies or all(p is None for p in policies):
+        return False
+    if len(policies) != len(F):
+        raise ValueError(f"{len(policies)} policies for {len(F)} EP members")
+    arrays: dict[str, np.ndarray] = {"format": np.array(POLICIES_FORMAT),
+                                     "record_checksum": np.array(checksum)}
+    members = [i for i, p in enumerate(policies) if p is not None]
+    arrays["members"] = np.array(members, dtype=np.int64)
+    for i in members:
+        arrays[f"ep{i}/objectives"] = F[i].copy()
+        for key, value in policies[i].items():  # type: ignore[union-attr]
+            arrays[f"ep{i}/{key}"] = np.asarray(value)
+    path = os.fspath(path)
+    folder, name = os.path.split(path)
+    # a file object: savez adds no suffix
+    atomic_write(path, lambda fh: np.savez(fh, **arrays), binary=True,
+                 tmp=tmp or os.path.join(folder, f".{name}.tmp"))
+    return True
+
+
+@dataclass(frozen=True)
+class StoredPolicies:
+    """An opened policies file: ``record_checksum`` (the record it was written with),
+    ``available`` (the EP indices with a policy) and, per loaded EP index, the member's arrays
+    (``objectives`` and its policy's keys, without the ``ep<i>/``)."""
+
+    path: str
+    record_checksum: str
+    available: tuple[int, ...]
+    members: dict[int, dict[str, np.ndarray]]
+
+
+def load_policies(path: str | os.PathLike, members: list[int] | None = None) -> StoredPolicies:
+    """Open a policies file without pickle (only the EP indices ``members``, default all).
+
+    Raises:
+        FileNotFoundError: no such file. ValueError: not a policies file.
+    """
+    path = os.fspath(path)
+    with np.load(path, allow_pickle=False) as data:
+        if "format" not in data.files or str(data["format"]) != POLICIES_FORMAT:
+            raise ValueError(f"{path} is not a {POLICIES_FORMAT} file")
+        present = [int(i) for i in data["members"]]
+        wanted = present if members is None else [i for i in members if i in present]
+        out: dict[int, dict[str, np.ndarray]] = {i: {} for i in wanted}
+        prefixes = {f"ep{i}/": i for i in wanted}
+        for key in data.files:
+            head, sep, rest = key.partition("/")
+            i = prefixes.get(head + sep)
+            if i is not None:
+                out[i][rest] = data[key]
+        return StoredPolicies(path, str(data["record_checksum"]), tuple(present), out)
