@@ -169,9 +169,15 @@ def retire_partial(out: str, name: str) -> list[str]:
     part = os.path.join(out, "partial")
     paths = sorted(glob.glob(os.path.join(glob.escape(part), f"{glob.escape(name)}.*"))
                    + glob.glob(os.path.join(glob.escape(part), f"{glob.escape(name)}_*.*")))
+    cells = os.path.join(part, "policies", name)
+    if os.path.isdir(cells):  # the partial table's cell policies (reproduce.cell_policies)
+        paths += sorted(glob.glob(os.path.join(glob.escape(cells), "*.npz")))
     for p in paths:
         os.remove(p)
         print(f"removed the superseded partial output {p}")
+    for folder in (cells, os.path.join(part, "policies")):
+        if os.path.isdir(folder) and not os.listdir(folder):
+            os.rmdir(folder)
     if paths and os.path.isdir(part) and not os.listdir(part):
         os.rmdir(part)
     return paths
@@ -224,6 +230,11 @@ def write_table(ctx: Context) -> pd.DataFrame:
     with open(f"{base}.tex", "w") as fh:
         fh.write(to_latex(exp, table, ctx.header()))
     print(md)
+    from reproduce.cell_policies import write_cell_policies
+    written, skipped = write_cell_policies(ctx, per_seed)
+    print(f"{exp.name}: the ε*-setting policy of {len(written)} cell(s) under "
+          f"{os.path.join(ctx.out, 'policies', exp.name)}/"
+          + (f"; {len(skipped)} cell(s) without a stored policy" if skipped else ""), flush=True)
     if ctx.complete:
         retire_partial(ctx.out, exp.name)
     return table

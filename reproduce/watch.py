@@ -304,7 +304,8 @@ def _load(path: str) -> tuple[Any, str | None]:
 def parse(argv: Sequence[str] | None = None) -> argparse.Namespace:
     p = argparse.ArgumentParser(prog="python -m reproduce.watch",
                                 description="Watch a stored EP policy of a run record.")
-    p.add_argument("record", help="a run record (results/runs/.../X.json)")
+    p.add_argument("record", help="a run record (results/runs/.../X.json), or a table cell's "
+                                  "policy file (results/<budget>/policies/<table>/X.npz)")
     p.add_argument("--policy", type=int, default=None, metavar="I",
                    help="EP member to watch (index in ep_objectives); default: the member "
                         "setting ε* for the record's preference")
@@ -329,18 +330,11 @@ def parse(argv: Sequence[str] | None = None) -> argparse.Namespace:
     return args
 
 
-def watch(args: argparse.Namespace) -> None:
-    try:
-        import envs
-    except RuntimeError as err:  # MuJoCo refuses an unknown MUJOCO_GL at import
-        if "MUJOCO_GL" not in str(err):
-            raise
-        raise WatchError(f"{NO_GL} ({err})") from None
-    from pbmorl.moppo.evaluate import Evaluator
+def _from_record(args: argparse.Namespace) -> tuple[Any, Mapping[str, Any], int, str]:
+    """The record, the chosen member's arrays, its EP index and why it was chosen."""
     from reproduce.store import load_policies, policies_path
 
     result, checksum = _load(args.record)
-    spec = envs.task_spec(result.task_id)
     pref = (result.extra.get("run_spec") or {}).get("preference", "?")
     print(f"record: {args.record} ({result.algorithm} on {result.task_id}, seed {result.seed}, "
           f"preference {pref}; EP of {len(result.ep_objectives)})")
@@ -358,12 +352,55 @@ def watch(args: argparse.Namespace) -> None:
         raise WatchError(f"{ppath} was written with another record (its record checksum "
                          f"differs): {RERUN_HINT}")
     stored = list(index.available)
-    video = args.out
-    render = spec.kind in ("mujoco", "go2")
-    if render and video is not None:
-        check_output(video)  # before the episode runs
     i, why = choose_member(result, stored, args.policy, args.preference)
-    arrays = load_policies(ppath, members=[i]).members[i]
+    return result, load_policies(ppath, members=[i]).members[i], i, why
+
+
+def _from_cell(args: argparse.Namespace) -> tuple[Any, Mapping[str, Any], int, str]:
+    """A table cell's policy file (:mod:`reproduce.cell_policies`) as a one-member record."""
+    from types import SimpleNamespace
+
+    from reproduce.cell_policies import CELL_FORMAT
+    try:
+        with np.load(args.record, allow_pickle=False) as data:
+            arrays = {k: data[k] for k in data.files}
+    except FileNotFoundError:
+        raise WatchError(f"no cell policy file {args.record}") from None
+    except (OSError, ValueError) as err:
+        raise WatchError(f"{args.record} is not a readable .npz ({err})") from None
+    cell = json.loads(str(arrays.get("cell", "{}")))
+    if cell.get("format") != CELL_FORMAT:
+        raise WatchError(f"{args.record} is not a {CELL_FORMAT} file (a table cell's policy)")
+    if args.policy not in (None, 0):
+        raise WatchError("a cell policy file holds one policy: --policy must be 0 or left out")
+    result = SimpleNamespace(task_id=cell["task"], seed=int(cell["seed"]),
+                             algorithm=cell["algorithm"], config=cell["config"],
+                             ep_objectives=np.asarray([arrays["objectives"]], dtype=float),
+                             extra={"run_spec": {"preference": cell["preference"]}})
+    print(f"cell: {cell['table']} {cell['task']} {cell['preference']} {cell['column']} "
+          f"(budget {cell['budget']}, protocol {cell['protocol']}): seed {cell['seed']}, "
+          f"ε* = {cell['eps_star']:.6g}, EP member {cell['ep_index']} of {cell['record']}")
+    return result, arrays, 0, f"the policy behind the cell, EP member {cell['ep_index']}"
+
+
+def watch(args: argparse.Namespace) -> None:
+    try:
+        import envs
+    except RuntimeError as err:  # MuJoCo refuses an unknown MUJOCO_GL at import
+        if "MUJOCO_GL" not in str(err):
+            raise
+        raise WatchError(f"{NO_GL} ({err})") from None
+    from pbmorl.moppo.evaluate import Evaluator
+
+    if args.out is not None:
+        check_output(args.out)  # before the episode runs
+    if args.record.endswith(".npz"):
+        result, arrays, i, why = _from_cell(args)
+    else:
+        result, arrays, i, why = _from_record(args)
+    spec = envs.task_spec(result.task_id)
+    render = spec.kind in ("mujoco", "go2")
+    video = args.out
     source = json.loads(str(arrays["source"])) if "source" in arrays else {}
     meta = json.loads(str(arrays["meta"]))
     print(f"EP member {i} ({why}); trained on weight {_fmt(meta['weight'])}")

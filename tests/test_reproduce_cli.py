@@ -44,6 +44,33 @@ def test_table_outputs_are_well_formed_and_name_their_command(uninterrupted):
     assert check_outputs.problems("table7", str(out)) != []  # the full table would miss rows
 
 
+def test_each_cell_keeps_the_policy_that_set_its_eps_star(uninterrupted, tmp_path):
+    import json
+
+    import numpy as np
+
+    from reproduce import watch
+    out = uninterrupted / "out_a" / "partial"
+    seeds = pd.read_csv(out / "table7_seeds.csv")
+    files = sorted((out / "policies" / "table7").glob("*.npz"))
+    # PBMORL, PGMORL and RA on f1 and f2 (MOIA does not apply to Swimmer)
+    assert len(files) == 6
+    cell_file = out / "policies" / "table7" / "MO-Swimmer-v2_f1_RA.npz"
+    with np.load(cell_file, allow_pickle=False) as data:
+        cell = json.loads(str(data["cell"]))
+        F = data["objectives"]
+    row = seeds[(seeds.algorithm == "RA") & (seeds.preferred_objective == "f1")
+                & (seeds.metric == "eps_star")]
+    assert cell["eps_star"] == pytest.approx(row["value"].min())
+    # the stored member is the RA run's EP member closest to the golden value of f1
+    record = json.loads(open(cell["record"]).read())
+    ep = np.asarray(record["ep_objectives"])
+    assert np.array_equal(F, ep[np.argmin(np.abs(10000 - ep[:, 0]))])
+    gif = tmp_path / "cell.gif"
+    assert watch.main([str(cell_file), "--out", str(gif), "--steps", "50"]) == 0
+    assert gif.stat().st_size > 1000
+
+
 def test_figures_and_plot_front_draw_from_the_stored_records(uninterrupted, monkeypatch):
     import reproduce.runner as runner
 

@@ -1,0 +1,104 @@
+"""The policy behind each table cell: for every (task, preference, column) of a table, the EP
+member that sets the cell's best ε* over its seeds, copied from that run's policies file
+(:mod:`reproduce.policy_files`) into a small committed file,
+
+    <out>/policies/<table>/<task>_<preference>_<column>.npz
+
+holding the member's parameters and normalisers (float arrays as float32: they run, they do not
+resume training), its objective vector and a JSON ``cell`` entry (table, task, preference,
+column, algorithm, seed, ε*, the record's path and checksum, the run's config). ``python -m
+reproduce.watch FILE.npz`` renders it. Cells whose run kept no policies (MOIA, PD-MORL, or a
+record made elsewhere without its policies file) are listed as skipped; a committed cell file
+whose record is unchanged (same record checksum) is kept when its run's policies file is absent,
+as in a fresh clone, so tabulating committed records never loses them.
+"""
+
+from __future__ import annotations
+
+import glob
+import json
+import os
+import re
+
+import numpy as np
+import pandas as pd
+
+from pbmorl.atomic import atomic_write
+from reproduce.policy_files import load_policies, policies_path
+
+__all__ = ["CELL_FORMAT", "write_cell_policies", "cell_file_name"]
+
+CELL_FORMAT = "pbmorl-cell-policy-v1"
+
+
+def cell_file_name(task: str, preference: str, column: str) -> str:
+    """``<task>_<preference>_<column>.npz`` with the column label made a safe file name."""
+    safe = re.sub(r"[^A-Za-z0-9._+-]+", "-", column).strip("-")
+    return f"{task}_{preference}_{safe}.npz"
+
+
+def write_cell_policies(ctx, per_seed: pd.DataFrame) -> tuple[list[str], list[str]]:
+    """Write the ε*-setting policy of every cell of ``ctx`` (a :class:`reproduce.cli.Context`
+    whose table was scored into ``per_seed``); returns (files written or kept, cells skipped).
+    Files of cells the table no longer has are removed."""
+
+    folder = os.path.join(ctx.out, "policies", ctx.exp.name)
+    eps = per_seed[per_seed.metric == "eps_star"].dropna(subset=["value"])
+    columns = {c.label: c for c in ctx.exp.columns}
+    written, skipped, expected = [], [], set()
+    for (task, pref, label), rows in eps.groupby(["task", "preferred_objective", "algorithm"],
+                                                 sort=True):
+        best = rows.sort_values(["value", "seed"], kind="stable").iloc[0]
+        spec = ctx.exp.spec(task, columns[label], pref, int(best.seed), ctx.budget)
+        path = os.path.join(folder, cell_file_name(task, pref, label))
+        expected.add(path)
+        why = _write_cell(ctx, spec, task, pref, label, best, path)
+        if why is None:
+            written.append(path)
+        else:
+            skipped.append(f"{task} {pref} {label} ({why})")
+    for old in glob.glob(os.path.join(glob.escape(folder), "*.npz")):
+        if old not in expected:  # a cell this table no longer has
+            os.remove(old)
+    return written, skipped
+
+
+def _record_checksum(record: str) -> str | None:
+    with open(record) as fh:
+        return json.load(fh).get("checksum")
+
+
+def _write_cell(ctx, spec, task: str, pref: str, label: str, best: pd.Series,
+                path: str) -> str | None:
+    """Write one cell's file; None when written (or kept, still valid), else why not."""
+    from reproduce.watch import WatchError, choose_member
+
+    result = ctx.results.get(spec)
+    record = spec.record_path(ctx.runs)
+    ppath = policies_path(record)
+    checksum = _record_checksum(record) if os.path.exists(record) else None
+    if result is None or not os.path.exists(ppath):
+        if os.path.exists(path):
+            with np.load(path, allow_pickle=False) as data:
+                kept = json.loads(str(data["cell"])).get("record_checksum")
+            if checksum is not None and kept == checksum:
+                return None  # the committed file of an unchanged record
+            os.remove(path)
+        return f"no policies file beside {record}"
+    index = load_policies(ppath, members=[])
+    try:
+        i, _ = choose_member(result, list(index.available), None, pref)
+    except WatchError as err:
+        return str(err)
+    arrays = load_policies(ppath, members=[i]).members[i]
+    cell = {"format": CELL_FORMAT, "table": ctx.exp.name, "task": task, "preference": pref,
+            "column": label, "algorithm": spec.algorithm, "seed": int(best.seed),
+            "eps_star": float(best.value), "ep_index": i, "record": record,
+            "record_checksum": checksum, "config": result.config,
+            "budget": ctx.budget.name, "protocol": ctx.budget.protocol}
+    out = {"cell": np.array(json.dumps(cell))}
+    for key, value in arrays.items():
+        v = np.asarray(value)
+        out[key] = v.astype(np.float32) if v.dtype == np.float64 and key != "objectives" else v
+    atomic_write(path, lambda fh: np.savez_compressed(fh, **out), binary=True)
+    return None
