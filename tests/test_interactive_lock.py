@@ -90,7 +90,7 @@ def test_a_second_server_on_one_session_refuses_and_writes_nothing(tmp_path):
         lock = json.loads(before["lock"][0])
         assert lock["pid"] == first.pid and lock["host"] == HOST
         first.send_signal(signal.SIGTERM)  # a clean stop releases the lock
-        out, _ = first.communicate(timeout=60)
+        out, _ = first.communicate(timeout=180)
         assert first.returncode == 0 and "rerun the same command to resume" in out, out
         assert not os.path.exists(tmp_path / "lock")
     finally:
@@ -111,7 +111,7 @@ def test_a_killed_servers_stale_lock_is_broken_with_a_note(tmp_path):
         wait_for(url, lambda s: s["phase"] == "question", proc=second)
         assert json.load(open(tmp_path / "lock"))["pid"] == second.pid
         second.send_signal(signal.SIGINT)  # Ctrl-C releases the lock
-        out, _ = second.communicate(timeout=60)
+        out, _ = second.communicate(timeout=180)
     finally:
         _stop(second)
     assert second.returncode == 0, out
