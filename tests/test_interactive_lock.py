@@ -31,9 +31,15 @@ def _cmd(session):
             "--exit-when-done"]
 
 
+def _default_sigint() -> None:
+    """A background job of a non-interactive shell (as CI may run the tests) inherits SIGINT
+    ignored, and Python then keeps it ignored: give the server the terminal's Ctrl-C."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 def _launch(session):
     return subprocess.Popen(_cmd(session), cwd=ROOT, env=ENV, stdout=subprocess.PIPE,
-                            stderr=subprocess.STDOUT, text=True)
+                            stderr=subprocess.STDOUT, text=True, preexec_fn=_default_sigint)
 
 
 def _files(root):
