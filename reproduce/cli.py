@@ -194,22 +194,22 @@ def run_or_load(specs: Sequence[RunSpec], args: argparse.Namespace, command: str
 
     A grid stopped by SIGINT or SIGTERM prints one line (what finished, what did not, how to
     resume) and exits with 130 or 143; finished records are kept."""
-    store = RecordStore(args.runs)
     unique = list(dict.fromkeys(specs))
     if args.no_run:
+        store = RecordStore(args.runs)
         return [store.load(s, warn=False) for s in specs]
-    before = sum(store.load(s, warn=False) is not None for s in unique)
+    counts: dict[str, int] = {}
     try:
         results = run_grid(specs, args.runs, executor=args.executor, workers=args.workers,
-                           address=args.address, progress=not args.no_progress)
+                           address=args.address, progress=not args.no_progress, counts=counts)
     except GridStopped as stop:
-        done = sum(store.load(s, warn=False) is not None for s in unique)
+        done = counts.get("loaded", 0) + counts.get("trained", 0)
         print(f"stopped by {stop.signal_name}: {done} of {len(unique)} runs finished (records "
               f"kept under {args.runs}), {len(unique) - done} not; resume with: "
               f"{command or 'the same command'}", file=sys.stderr, flush=True)
         raise SystemExit(_EXIT.get(stop.signal_name, 1)) from None
-    print(f"{len(unique)} runs: {len(unique) - before} trained, {before} loaded from records",
-          flush=True)
+    print(f"{len(unique)} runs: {counts['trained']} trained, {counts['loaded']} loaded from "
+          "records", flush=True)
     return results
 
 

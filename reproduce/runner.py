@@ -282,6 +282,7 @@ class _Progress:
         self.total = sum(s.total_env_steps for s in specs)
         self.steps = sum(s.total_env_steps for s in finished)
         self.ran, self.t0 = 0, time.perf_counter()
+        self.loaded, self.trained = len(finished), 0  # runs loaded from records, run here
         self.bar = tqdm(total=len(specs), initial=len(finished), unit="run", desc="grid",
                         disable=not on, dynamic_ncols=True)
         self._post()
@@ -289,6 +290,8 @@ class _Progress:
     def done(self, spec: RunSpec, ran: bool = True) -> None:
         self.steps += spec.total_env_steps
         self.ran += spec.total_env_steps if ran else 0
+        self.trained += int(ran)
+        self.loaded += int(not ran)
         self._post(refresh=False)
         self.bar.update(1)
 
@@ -313,7 +316,8 @@ def _executor(kind: str, workers: int | None, address: str | None) -> Any:
 def run_grid(specs: Sequence[RunSpec], root: str | os.PathLike = RECORD_ROOT,
              executor: str = "local", workers: int | None = None, address: str | None = None,
              progress: bool = True, locked: str = "wait",
-             poll_s: float = 2.0) -> list[RunResult | None]:
+             poll_s: float = 2.0, counts: dict[str, int] | None = None
+             ) -> list[RunResult | None]:
     """Run every spec not yet stored under ``root``; return the results in spec order.
 
     Args:
@@ -326,6 +330,8 @@ def run_grid(specs: Sequence[RunSpec], root: str | os.PathLike = RECORD_ROOT,
         progress: show the grid's progress bar.
         locked: ``"wait"`` or ``"skip"`` for specs a live process holds the lock of.
         poll_s: seconds between checks on such specs.
+        counts: if given, filled with ``loaded`` (runs loaded from valid records, including
+            ones another driver finished meanwhile) and ``trained`` (runs run here).
 
     Returns:
         One result per spec (None for a spec skipped under ``locked="skip"``).
@@ -356,6 +362,8 @@ def run_grid(specs: Sequence[RunSpec], root: str | os.PathLike = RECORD_ROOT,
                       locked, poll_s)
     finally:
         bar.bar.close()
+        if counts is not None:
+            counts.update(loaded=bar.loaded, trained=bar.trained)
     if failures:
         raise GridError(failures)
     return [results.get(s) for s in specs]
@@ -368,8 +376,7 @@ def _run_todo(todo: list[RunSpec], store: RecordStore, results: dict, failures: 
     ex = _executor(executor, workers, address)
     interrupted = True
     try:
-        with _StopSignals(immediate=isinstance(ex, _InProcess)
-                          and not isinstance(ex, _LocalPool)) as stop:
+        with _StopSignals(immediate=type(ex) is _InProcess) as stop:
             _schedule(todo, store, ex, results, failures, bar, locked, poll_s, stop.check)
         interrupted = False
     except GridStopped:
