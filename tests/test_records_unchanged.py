@@ -1,0 +1,91 @@
+"""Refactors leave behaviour unchanged: fixed smoke runs give the records committed before them.
+
+``tests/data/records_before/`` holds the records these runs produced with the code as it was
+before the shared core (issue 20) was built (commit 88abdd8, smoke budget, paper protocol, seed 0,
+1 torch thread): every algorithm on MO-Swimmer-v2 and MMSD-v1 where it applies, with the columns
+of Tables 6, 7, 8, 10, 11 and 12 (PBMORL's variants), and the Go2 peers on Go2-v0. A
+refactor must reproduce them field by field; only the wall times (whole run and per phase) may
+differ. If a change means to alter behaviour, regenerate them with
+``python -m tests.test_records_unchanged --write`` and say why in the commit.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import sys
+from pathlib import Path
+
+import pytest
+
+from reproduce.budgets import get_budget
+from reproduce.experiments import get_experiment
+from reproduce.go2_experiments import get_go2_experiment
+from reproduce.runner import RunSpec, execute
+
+DATA = Path(__file__).parent / "data" / "records_before"
+TASKS = ("MO-Swimmer-v2", "MMSD-v1")
+TABLES = ("table6", "table7", "table8", "table10", "table12")
+# keys whose values are timings, not behaviour
+_TIMING = {"wall_time_s", "seconds", "elapsed_s", "time_s"}
+
+
+def cases() -> list[RunSpec]:
+    """One run per (table column, task), preference f1 (or the table's first), seed 0."""
+    budget = get_budget("smoke")
+    out: dict[str, RunSpec] = {}
+    for table in TABLES:
+        exp = get_experiment(table)
+        tasks = [t for t in exp.tasks if t in TASKS] or list(exp.tasks[:1])
+        for task, column in exp.cells(tasks):
+            spec = exp.spec(task, column, exp.preferences(task)[0], 0, budget)
+            out.setdefault(spec.spec_hash, spec)
+    go2 = get_go2_experiment("fig2")  # PBMORL (one profile), a scalarised PPO row, PGMORL
+    for row in (go2.rows[0], go2.rows[3], go2.rows[-1]):
+        spec = go2.spec(row, 0, budget)
+        out.setdefault(spec.spec_hash, spec)
+    return sorted(out.values(), key=lambda s: (s.task_id, s.algorithm, s.spec_hash))
+
+
+def _name(spec: RunSpec) -> str:
+    return f"{spec.task_id}_{spec.algorithm}_{spec.preference}_{spec.spec_hash[:12]}.json"
+
+
+def _strip(obj):
+    """``obj`` without timing fields; floats kept exactly (JSON round trip)."""
+    if isinstance(obj, dict):
+        return {k: _strip(v) for k, v in obj.items()
+                if k not in _TIMING and not k.endswith("_seconds") and not k.endswith("_wall_s")}
+    if isinstance(obj, list):
+        return [_strip(v) for v in obj]
+    if isinstance(obj, float) and math.isnan(obj):
+        return "nan"
+    return obj
+
+
+def _record(spec: RunSpec) -> dict:
+    return _strip(json.loads(execute(spec, threads=1).to_json()))
+
+
+CASES = cases()
+
+
+@pytest.mark.parametrize("spec", CASES, ids=[_name(s)[:-5] for s in CASES])
+def test_record_equals_the_one_before_the_refactor(spec: RunSpec) -> None:
+    path = DATA / _name(spec)
+    assert path.exists(), f"no record before the change for {spec.label()}: {path.name}"
+    before = json.loads(path.read_text())
+    after = _record(spec)
+    for key in sorted(set(before) | set(after)):
+        assert after.get(key) == before.get(key), f"{spec.label()}: field {key!r} differs"
+
+
+if __name__ == "__main__":
+    if sys.argv[1:] != ["--write"]:
+        sys.exit("usage: python -m tests.test_records_unchanged --write")
+    DATA.mkdir(parents=True, exist_ok=True)
+    for old in DATA.glob("*.json"):
+        old.unlink()
+    for spec in CASES:
+        (DATA / _name(spec)).write_text(json.dumps(_record(spec), sort_keys=True) + "\n")
+        print("wrote", _name(spec))
