@@ -41,11 +41,11 @@ import numpy as np
 from tqdm import tqdm
 
 import envs
-from pbmorl.decision import a_priori_weights
-from pbmorl.interface import Budget, RunResult
-from pbmorl.moppo import MOPPO, MOPPOConfig, WithMOPPO
-from pbmorl.recording import STOPS, RunRecorder, slot_snapshots
-from pbmorl.weights import das_dennis
+from pbmorl.core.decision import a_priori_weights
+from pbmorl.core.interface import AlgorithmBase, Budget, RunResult
+from pbmorl.core.moppo import MOPPO, MOPPOConfig, WithMOPPO
+from pbmorl.core.recording import STOPS, RunRecorder, slot_snapshots
+from pbmorl.core.weights import das_dennis
 
 __all__ = ["METAMORL", "METAMORLConfig"]
 
@@ -93,11 +93,20 @@ def _broadcast(trainer: MOPPO, state: dict[str, np.ndarray], fresh: dict[str, An
         trainer.restore(k, {**fresh, **state})
 
 
-class METAMORL:
+class METAMORL(AlgorithmBase):
     """META-MORL with Reptile; see the module docstring."""
 
     name = "META-MORL"
     config_class = METAMORLConfig
+    task_kinds = frozenset({"mujoco", "mmsd"})
+    parallel = True  # the meta-training tasks
+
+    @classmethod
+    def parallel_policies(cls, n_obj: int, config: dict[str, Any] | None = None) -> int:
+        """K, the meta-training tasks: ``meta_tasks`` where set, else the Das–Dennis count."""
+        if (config or {}).get("meta_tasks"):
+            return int(config["meta_tasks"])
+        return super().parallel_policies(n_obj, config)
 
     def run(self, task_id: str, budget: Budget, seed: int, decision_maker: Any = None,
             config: METAMORLConfig | dict | None = None, progress: bool = True) -> RunResult:

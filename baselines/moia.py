@@ -33,12 +33,12 @@ import numpy as np
 from tqdm import tqdm
 
 import envs
-from pbmorl.archive import nondominated_mask
-from pbmorl.interface import Budget, EvaluatedPoint, RunResult
-from pbmorl.metrics import hypervolume
-from pbmorl.moppo import config_from_dict
-from pbmorl.recording import RunRecorder
-from pbmorl.weights import das_dennis
+from pbmorl.core.archive import nondominated_mask
+from pbmorl.core.interface import AlgorithmBase, Budget, EvaluatedPoint, RunResult
+from pbmorl.core.metrics import hypervolume
+from pbmorl.core.moppo import config_from_dict
+from pbmorl.core.recording import RunRecorder
+from pbmorl.core.weights import das_dennis
 
 __all__ = ["MOIA", "MOIAConfig", "crowding_distance", "sbx", "polynomial_mutation"]
 
@@ -128,11 +128,14 @@ class _ScheduleEvaluator:
         return total, n * T
 
 
-class MOIA:
+class MOIA(AlgorithmBase):
     """The immune algorithm; see the module docstring."""
 
     name = "MOIA"
     config_class = MOIAConfig
+    task_kinds = frozenset({"mmsd"})
+    a_posteriori = True
+    parallel = True  # its population, counted as PBMORL's K on the task (module docstring)
 
     def run(self, task_id: str, budget: Budget, seed: int, decision_maker: Any = None,
             config: MOIAConfig | dict | None = None, progress: bool = True) -> RunResult:

@@ -31,12 +31,12 @@ from scipy.special import logsumexp
 from tqdm import tqdm
 
 import envs
-from pbmorl.decision import a_priori_weights
-from pbmorl.interface import Budget, RunResult
-from pbmorl.moppo import MOPPO, MOPPOConfig, WithMOPPO
-from pbmorl.moppo.optim import clip_grad_norm_per_slot
-from pbmorl.moppo.update import NonFiniteLossError, UpdateStats
-from pbmorl.recording import STOPS, RunRecorder, slot_snapshots
+from pbmorl.core.decision import a_priori_weights
+from pbmorl.core.interface import AlgorithmBase, Budget, RunResult
+from pbmorl.core.moppo import MOPPO, MOPPOConfig, WithMOPPO
+from pbmorl.core.moppo.optim import clip_grad_norm_per_slot
+from pbmorl.core.moppo.update import NonFiniteLossError, UpdateStats
+from pbmorl.core.recording import STOPS, RunRecorder, slot_snapshots
 
 __all__ = ["MOMPO", "MOMPOConfig", "temperature", "improved_weights"]
 
@@ -145,11 +145,12 @@ class _MOMPORule:
         return UpdateStats(sums[0] / steps, sums[1] / steps, zeros, sums[2] / steps, zeros)
 
 
-class MOMPO:
+class MOMPO(AlgorithmBase):
     """MOMPO-lite; see the module docstring."""
 
     name = "MOMPO"
     config_class = MOMPOConfig
+    task_kinds = frozenset({"mujoco", "mmsd"})
 
     def run(self, task_id: str, budget: Budget, seed: int, decision_maker: Any = None,
             config: MOMPOConfig | dict | None = None, progress: bool = True) -> RunResult:

@@ -46,10 +46,10 @@ from scipy.special import log_expit
 from tqdm import tqdm
 
 import envs
-from pbmorl.decision import Answer, ask
-from pbmorl.interface import Budget, RunResult
-from pbmorl.moppo import MOPPO, MOPPOConfig, WithMOPPO
-from pbmorl.recording import STOPS, RunRecorder, slot_snapshots
+from pbmorl.core.decision import Answer, ask
+from pbmorl.core.interface import AlgorithmBase, Budget, RunResult
+from pbmorl.core.moppo import MOPPO, MOPPOConfig, WithMOPPO
+from pbmorl.core.recording import STOPS, RunRecorder, slot_snapshots
 
 __all__ = ["MORAL", "MORALConfig", "BradleyTerryPosterior"]
 
@@ -128,17 +128,19 @@ class MORALConfig(WithMOPPO):
     env_options: dict[str, Any] = field(default_factory=dict)
 
 
-class MORAL:
+class MORAL(AlgorithmBase):
     """The MORAL-style baseline; see the module docstring."""
 
     name = "MORAL"
     config_class = MORALConfig
+    task_kinds = frozenset({"mujoco", "mmsd"})
+    queries = True
 
     def run(self, task_id: str, budget: Budget, seed: int, decision_maker: Any = None,
             config: MORALConfig | dict | None = None, progress: bool = True) -> RunResult:
         cfg = MORALConfig.coerce(config)
         if decision_maker is None:
-            raise ValueError("MORAL needs a decision maker (e.g. pbmorl.decision.SimulatedDM)")
+            raise ValueError("MORAL needs a decision maker (e.g. pbmorl.core.decision.SimulatedDM)")
         if not cfg.sharpness > 0:
             raise ValueError(f"MORAL: sharpness must be > 0, got {cfg.sharpness}")
         spec = envs.task_spec(task_id)

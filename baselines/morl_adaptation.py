@@ -2,7 +2,7 @@
 actor-critic form E3C, the weak envelope, on the shared MOPPO core, as baselines.md §4 specifies it.
 
 - One actor and one vector critic, both conditioned on the preference: their input is
-  [normalised obs, w] (:class:`~pbmorl.moppo.policy.Conditioned`).
+  [normalised obs, w] (:class:`~pbmorl.core.moppo.policy.Conditioned`).
 - Each iteration draws N_w = ``num_envs`` preferences w ~ Dirichlet(1), one per env copy; a copy
   acts on its w for the whole rollout.
 - Envelope target: per-objective GAE whose bootstrap value is the envelope
@@ -34,15 +34,15 @@ import numpy as np
 from tqdm import tqdm
 
 import envs
-from pbmorl.decision import a_priori_weights
-from pbmorl.interface import Budget, RunResult
-from pbmorl.moppo import MOPPO, MOPPOConfig, WithMOPPO
-from pbmorl.moppo.gae import gae
-from pbmorl.moppo.policy import Conditioned
-from pbmorl.moppo.rollout import RolloutBuffer
-from pbmorl.moppo.update import UpdateStats, ppo_update
-from pbmorl.recording import STOPS, RunRecorder, slot_snapshots
-from pbmorl.weights import das_dennis
+from pbmorl.core.decision import a_priori_weights
+from pbmorl.core.interface import AlgorithmBase, Budget, RunResult
+from pbmorl.core.moppo import MOPPO, MOPPOConfig, WithMOPPO
+from pbmorl.core.moppo.gae import gae
+from pbmorl.core.moppo.policy import Conditioned
+from pbmorl.core.moppo.rollout import RolloutBuffer
+from pbmorl.core.moppo.update import UpdateStats, ppo_update
+from pbmorl.core.recording import STOPS, RunRecorder, slot_snapshots
+from pbmorl.core.weights import das_dennis
 
 __all__ = ["MORLAdaptation", "MORLAdaptationConfig", "envelope_values", "envelope_targets"]
 
@@ -128,12 +128,13 @@ class _EnvelopeRule:
                                     self.beta))
 
 
-class MORLAdaptation:
+class MORLAdaptation(AlgorithmBase):
     """MORL-Adaptation (E3C weak envelope, conditioned on the a-priori preference); see the
     module docstring."""
 
     name = "MORL-Adaptation"
     config_class = MORLAdaptationConfig
+    task_kinds = frozenset({"mujoco", "mmsd"})
 
     def run(self, task_id: str, budget: Budget, seed: int, decision_maker: Any = None,
             config: MORLAdaptationConfig | dict | None = None,

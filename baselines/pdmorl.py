@@ -50,14 +50,14 @@ from torch import nn
 from tqdm import tqdm
 
 import envs
-from pbmorl.interface import Budget, RunResult
-from pbmorl.moppo.config import config_from_dict
-from pbmorl.moppo.evaluate import Evaluator
-from pbmorl.moppo.normalize import ObsNormalizer
-from pbmorl.moppo.population import MOPPODivergedError
-from pbmorl.moppo.rollout import NonFiniteActionError
-from pbmorl.recording import STOPS, RunRecorder
-from pbmorl.weights import das_dennis
+from pbmorl.core.interface import AlgorithmBase, Budget, RunResult
+from pbmorl.core.moppo.config import config_from_dict
+from pbmorl.core.moppo.evaluate import Evaluator
+from pbmorl.core.moppo.normalize import ObsNormalizer
+from pbmorl.core.moppo.population import MOPPODivergedError
+from pbmorl.core.moppo.rollout import NonFiniteActionError
+from pbmorl.core.recording import STOPS, RunRecorder
+from pbmorl.core.weights import das_dennis
 
 __all__ = ["PDMORL", "PDMORLConfig", "PreferenceInterpolator", "angle_deg", "twin_target",
            "sample_in_cell"]
@@ -298,11 +298,13 @@ class ReplayBuffer:
         self.n = min(self.n + len(s), self.cap)
 
 
-class PDMORL:
+class PDMORL(AlgorithmBase):
     """PD-MORL-lite; see the module docstring."""
 
     name = "PD-MORL"
     config_class = PDMORLConfig
+    task_kinds = frozenset({"mujoco"})
+    a_posteriori = True
 
     def run(self, task_id: str, budget: Budget, seed: int, decision_maker: Any = None,
             config: PDMORLConfig | dict | None = None, progress: bool = True) -> RunResult:

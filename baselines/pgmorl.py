@@ -37,12 +37,12 @@ from scipy.optimize import least_squares
 from tqdm import tqdm
 
 import envs
-from pbmorl.buffers import PerformanceBuffers
-from pbmorl.interface import Budget, RunResult
-from pbmorl.metrics import hypervolume, sparsity
-from pbmorl.moppo import MOPPO, MOPPOConfig, WithMOPPO
-from pbmorl.recording import STOPS, RunRecorder, slot_snapshots
-from pbmorl.weights import das_dennis
+from pbmorl.core.buffers import PerformanceBuffers
+from pbmorl.core.interface import AlgorithmBase, Budget, RunResult
+from pbmorl.core.metrics import hypervolume, sparsity
+from pbmorl.core.moppo import MOPPO, MOPPOConfig, WithMOPPO
+from pbmorl.core.recording import STOPS, RunRecorder, slot_snapshots
+from pbmorl.core.weights import das_dennis
 
 __all__ = ["PGMORL", "PGMORLConfig", "hyperbolic", "fit_hyperbolic", "PredictionModel",
            "PerformanceBuffers", "candidate_weights", "greedy_select"]
@@ -165,11 +165,14 @@ class PGMORLConfig(WithMOPPO):
     env_options: dict[str, Any] = field(default_factory=dict)
 
 
-class PGMORL:
+class PGMORL(AlgorithmBase):
     """PGMORL-lite; see the module docstring."""
 
     name = "PGMORL"
     config_class = PGMORLConfig
+    task_kinds = frozenset({"mujoco", "go2"})
+    a_posteriori = True
+    parallel = True
 
     def run(self, task_id: str, budget: Budget, seed: int, decision_maker: Any = None,
             config: PGMORLConfig | dict | None = None, progress: bool = True) -> RunResult:

@@ -20,10 +20,10 @@ from typing import Any
 from tqdm import tqdm
 
 import envs
-from pbmorl.interface import Budget, RunResult
-from pbmorl.moppo import MOPPO, MOPPOConfig, WithMOPPO
-from pbmorl.recording import STOPS, RunRecorder, slot_snapshots
-from pbmorl.weights import das_dennis
+from pbmorl.core.interface import AlgorithmBase, Budget, RunResult
+from pbmorl.core.moppo import MOPPO, MOPPOConfig, WithMOPPO
+from pbmorl.core.recording import STOPS, RunRecorder, slot_snapshots
+from pbmorl.core.weights import das_dennis
 
 __all__ = ["RA", "RAConfig"]
 
@@ -41,11 +41,14 @@ class RAConfig(WithMOPPO):
     env_options: dict[str, Any] = field(default_factory=dict)
 
 
-class RA:
+class RA(AlgorithmBase):
     """The radial algorithm; see the module docstring."""
 
     name = "RA"
     config_class = RAConfig
+    task_kinds = frozenset({"mujoco"})
+    a_posteriori = True
+    parallel = True
 
     def run(self, task_id: str, budget: Budget, seed: int, decision_maker: Any = None,
             config: RAConfig | dict | None = None, progress: bool = True) -> RunResult:

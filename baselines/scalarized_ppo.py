@@ -1,7 +1,7 @@
 """Scalarised PPO on the Go2 (paper §4.1, Table 1): one policy trained by PPO on a fixed scalar
 reward, the weighted eq. 5 ("basic") or eq. 7 ("complex", App. B.1), for a weight pair (C_v, C_e).
 
-Training runs the suite's PPO (:class:`pbmorl.moppo.MOPPO` with one slot and a one-objective
+Training runs the suite's PPO (:class:`pbmorl.core.moppo.MOPPO` with one slot and a one-objective
 reward, so the update is plain PPO on that scalar) on the Go2 simulator's ``reward="basic"`` or
 ``"complex"`` option (:mod:`envs.go2_batched`). Every ``eval_every`` iterations, and after the
 last, the policy is evaluated on the task's own objectives (eq. 5) with their measures under the
@@ -25,11 +25,11 @@ import numpy as np
 from tqdm import tqdm
 
 import envs
-from pbmorl.interface import Budget, RunResult
-from pbmorl.moppo import MOPPO, MOPPOConfig, WithMOPPO
-from pbmorl.moppo.evaluate import Evaluator
-from pbmorl.recording import STOPS, RunRecorder, slot_snapshots
-from pbmorl.snapshots import encode_policy
+from pbmorl.core.interface import AlgorithmBase, Budget, RunResult
+from pbmorl.core.moppo import MOPPO, MOPPOConfig, WithMOPPO
+from pbmorl.core.moppo.evaluate import Evaluator
+from pbmorl.core.recording import STOPS, RunRecorder, slot_snapshots
+from pbmorl.core.snapshots import encode_policy
 
 __all__ = ["ScalarizedPPO", "ScalarizedPPOConfig", "RSL_RL_PPO"]
 
@@ -65,11 +65,13 @@ class ScalarizedPPOConfig(WithMOPPO):
             raise ValueError(f"eval_every must be a positive int, got {self.eval_every!r}")
 
 
-class ScalarizedPPO:
+class ScalarizedPPO(AlgorithmBase):
     """One PPO policy on a scalarised Go2 reward; see the module docstring."""
 
     name = "Scalarized-PPO"
     config_class = ScalarizedPPOConfig
+    task_kinds = frozenset({"go2"})
+    a_posteriori = True
 
     def run(self, task_id: str, budget: Budget, seed: int, decision_maker: Any = None,
             config: ScalarizedPPOConfig | dict | None = None,

@@ -6,8 +6,8 @@ reproduces a single ``Go2Env`` seeded with ``seed + i`` (physics bit for bit; ob
 measures to 1e-9, the torque sums being taken in actuator order; the tests check it).
 
 Besides the objective vector every step reports per-copy ``measures`` (see :data:`MEASURES`);
-the evaluation protocol averages them over the test episodes (:mod:`pbmorl.moppo.evaluate`), which
-is where Table 1's average speed and torque come from.
+the evaluation protocol averages them over the test episodes
+(:mod:`pbmorl.core.moppo.evaluate`), which is where Table 1's average speed and torque come from.
 
 Training rewards (``reward``): ``"objectives"`` (default) gives the task's objective vector;
 ``"basic"`` and ``"complex"`` give the one-objective scalar rewards of the scalarised-PPO

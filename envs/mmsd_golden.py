@@ -38,7 +38,7 @@ concave; it is required to be below 1e-10. The schedule is replayed through
 Units. The point is in the objectives' own units, the episode returns of ``MMSD-v1``, each of
 which lies in [0, 1] by construction (§6 step 5): the returns are already normalised by their
 ranges, so no further scaling is applied. The ε of a policy is its Euclidean distance to the point
-(:func:`pbmorl.metrics.epsilon` with a vector golden value), the paper's ε* = min ‖π − π*‖₂.
+(:func:`pbmorl.core.metrics.epsilon` with a vector golden value), the paper's ε* = min ‖π − π*‖₂.
 
 Only ``MMSD-v1`` (preset ``mmsd-v1``) with level actions and deterministic s(0) is covered; the
 ``mmsd-ref`` preset has no ε (its golden value is None in :mod:`envs.registry`), and the delta

@@ -1,1 +1,2 @@
-"""PBMORL and the shared multi-objective core: weights, MOPPO, archive, metrics, interfaces."""
+"""PBMORL: the method (consultation, preference models, translation, the loop) over the shared core
+(:mod:`pbmorl.core`), and the browser page for a real decision maker (:mod:`pbmorl.interactive`)."""

@@ -43,16 +43,16 @@ import numpy as np
 from tqdm import tqdm
 
 import envs
-from pbmorl.archive import prune_by_utility
 from pbmorl.consult import random_pair, select_pair
-from pbmorl.decision import QueryContext, ask, wants_context
-from pbmorl.interface import Budget, RunResult
-from pbmorl.moppo import MOPPO, MOPPOConfig, WithMOPPO
+from pbmorl.core.archive import prune_by_utility
+from pbmorl.core.decision import QueryContext, ask, wants_context
+from pbmorl.core.interface import AlgorithmBase, Budget, RunResult
+from pbmorl.core.moppo import MOPPO, MOPPOConfig, WithMOPPO
+from pbmorl.core.recording import STOPS, RunRecorder, slot_snapshots
+from pbmorl.core.weights import das_dennis
 from pbmorl.preference.gp import EvidenceSelectedGP, PreferenceGP
-from pbmorl.recording import STOPS, RunRecorder, slot_snapshots
 from pbmorl.stored import StoredPopulation
 from pbmorl.translate import translate
-from pbmorl.weights import das_dennis
 
 __all__ = ["PBMORL", "PBMORLConfig", "query_schedule"]
 
@@ -205,18 +205,21 @@ class _Run:
     keep_policy: Any = None  # the recorder's slot snapshots (EP policies)
 
 
-class PBMORL:
+class PBMORL(AlgorithmBase):
     """The method; see the module docstring."""
 
     name = "PBMORL"
     config_class = PBMORLConfig
+    queries = True
+    parallel = True
 
     def run(self, task_id: str, budget: Budget, seed: int, decision_maker: Any = None,
             config: PBMORLConfig | dict | None = None, progress: bool = True) -> RunResult:
         cfg = PBMORLConfig.coerce(config)
         cfg.validate()
         if decision_maker is None:
-            raise ValueError("PBMORL needs a decision maker (e.g. pbmorl.decision.SimulatedDM)")
+            raise ValueError("PBMORL needs a decision maker "
+                             "(e.g. pbmorl.core.decision.SimulatedDM)")
         st, seeding_iters, round_iters, schedule = self._setup(task_id, budget, seed,
                                                                decision_maker, cfg, progress)
         try:

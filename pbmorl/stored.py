@@ -5,9 +5,10 @@ The authors' code (``morl/population.py``: ``Population.update`` then ``preferen
 keeps, after every round, the union of the old population and every new offspring (one per MOPPO
 iteration and task) filtered by the performance buffers, and starts the next round's tasks from
 those stored samples (each a deep copy of the actor-critic with its normalisers). Here an entry's
-payload is a :meth:`~pbmorl.moppo.MOPPO.snapshot` (parameters, observation and return normalisers,
-Adam state, weight) with the policy's id; snapshots are taken only for points the buffers admit,
-and the buffers bound the population (2 per direction: at most 200 for m = 2, 420 for m = 3).
+payload is a :meth:`~pbmorl.core.moppo.MOPPO.snapshot` (parameters, observation and return
+normalisers, Adam state, weight) with the policy's id; snapshots are taken only for points the
+buffers admit, and the buffers bound the population (2 per direction: at most 200 for m = 2, 420 for
+m = 3).
 """
 
 from __future__ import annotations
@@ -17,8 +18,8 @@ from typing import Any
 
 import numpy as np
 
-from pbmorl.buffers import PerformanceBuffers
-from pbmorl.moppo import MOPPO
+from pbmorl.core.buffers import PerformanceBuffers
+from pbmorl.core.moppo import MOPPO
 from pbmorl.translate import Task
 
 __all__ = ["StoredPolicy", "StoredPopulation"]

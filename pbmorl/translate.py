@@ -3,7 +3,7 @@
 The paper's "current set of candidate policies Π_c" is read as the authors' code reads it
 (``morl/population.py``, ``preference_learning``; method.md "Preference translation", corrected
 2026-12-17): the **population** of stored policies kept by PGMORL's performance buffers
-(:mod:`pbmorl.buffers`), not only the K policies being trained. The tasks are K slots' worth:
+(:mod:`pbmorl.core.buffers`), not only the K policies being trained. The tasks are K slots' worth:
 
 1. ψ(π) = μ(π) + β·σ(π) over the population Π_c (σ the predictive std).
 2. The top κ1 = floor(κ1_share·K) policies by ψ (4 of 6, 16 of 21 at 0.8) are the promising set
@@ -25,7 +25,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from pbmorl.weights import das_dennis
+from pbmorl.core.weights import das_dennis
 
 __all__ = ["Task", "promising_count", "biased_weights", "translate"]
 

@@ -29,8 +29,8 @@ def _peak_rss_mb() -> float:
 def _train_ours(task: str, K: int, iterations: int, threads: int) -> dict:
     import torch
 
-    from pbmorl.moppo import MOPPO, MOPPOConfig
-    from pbmorl.weights import das_dennis
+    from pbmorl.core.moppo import MOPPO, MOPPOConfig
+    from pbmorl.core.weights import das_dennis
 
     torch.set_num_threads(threads)
     if K not in (1, 6):

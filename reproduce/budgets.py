@@ -40,7 +40,7 @@ from dataclasses import dataclass, field, replace
 from typing import Any
 
 import envs
-from pbmorl.interface import Budget
+from pbmorl.core.interface import Budget
 
 __all__ = ["BudgetLevel", "BUDGETS", "get_budget", "setting_of", "PROTOCOLS", "check_protocol",
            "protocol_budget", "folder_name", "protocol_summary"]
@@ -62,7 +62,8 @@ def check_protocol(protocol: str) -> str:
 
 
 def protocol_budget(env_steps: int, protocol: str) -> Budget:
-    """The :class:`~pbmorl.interface.Budget` a run of B = ``env_steps`` gets under ``protocol``."""
+    """The :class:`~pbmorl.core.interface.Budget` a run of B = ``env_steps`` gets under
+    ``protocol``."""
     return Budget(int(env_steps), per_task=check_protocol(protocol) == "paper")
 
 

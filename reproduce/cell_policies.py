@@ -23,7 +23,7 @@ import re
 import numpy as np
 import pandas as pd
 
-from pbmorl.atomic import atomic_write
+from pbmorl.core.atomic import atomic_write
 from reproduce.policy_files import load_policies, policies_path
 
 __all__ = ["CELL_FORMAT", "write_cell_policies", "cell_file_name"]

@@ -20,7 +20,7 @@ from collections.abc import Callable, Sequence
 
 import pandas as pd
 
-from pbmorl.interface import RunResult
+from pbmorl.core.interface import RunResult
 from reproduce import paper as paper_mod
 from reproduce import registry
 from reproduce.budgets import BUDGETS, PROTOCOLS, BudgetLevel, get_budget

@@ -27,9 +27,9 @@ import matplotlib.pyplot as plt
 import numpy as np
 
 import envs
+from pbmorl.core.interface import RunResult
+from pbmorl.core.metrics import epsilon
 from pbmorl.interactive.app import objective_units
-from pbmorl.interface import RunResult
-from pbmorl.metrics import epsilon
 from reproduce.figures import load_records, save_as
 from reproduce.tables import golden_for
 
@@ -68,7 +68,7 @@ def best_so_far(result: RunResult, metric: str, objective: int,
                 ) -> tuple[np.ndarray, np.ndarray]:
     """(steps (n,), values (n,)) over the run's n distinct env-step counts: the largest f_objective
     (0-based) among the points evaluated at or before each, or ε* = min distance to ``golden``
-    divided by ``scale`` (:func:`pbmorl.metrics.epsilon`)."""
+    divided by ``scale`` (:func:`pbmorl.core.metrics.epsilon`)."""
     if not result.points:
         raise ValueError(f"{result.algorithm} seed {result.seed} ({result.task_id}) has no "
                          "evaluated points")

@@ -17,7 +17,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 
 import envs
-from pbmorl.decision import a_priori_weights
+from pbmorl.core.decision import a_priori_weights
 from reproduce import registry
 from reproduce.cli import Context
 from reproduce.fig_common import fig_main

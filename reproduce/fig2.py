@@ -23,8 +23,8 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from pbmorl.go2_profiles import go2_utility  # noqa: E402
-from pbmorl.snapshots import decode_policy  # noqa: E402
+from pbmorl.core.go2_profiles import go2_utility  # noqa: E402
+from pbmorl.core.snapshots import decode_policy  # noqa: E402
 from reproduce.go2_experiments import get_go2_experiment  # noqa: E402
 from reproduce.go2_render import policy_frames  # noqa: E402
 from reproduce.go2_tables import Go2Context, go2_fig_main  # noqa: E402

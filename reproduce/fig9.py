@@ -17,7 +17,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from pbmorl.archive import nondominated_mask  # noqa: E402
+from pbmorl.core.archive import nondominated_mask  # noqa: E402
 from reproduce.go2_experiments import get_go2_experiment  # noqa: E402
 from reproduce.go2_tables import Go2Context, go2_fig_main  # noqa: E402
 

@@ -18,7 +18,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 import envs  # noqa: E402
-from pbmorl.interface import RunResult  # noqa: E402
+from pbmorl.core.interface import RunResult  # noqa: E402
 from reproduce.cli import Context  # noqa: E402
 from reproduce.experiments import Column  # noqa: E402
 

@@ -1,7 +1,7 @@
 """What each Go2 table and figure runs (paper §4.1, App. C.1, D.8): rows of (algorithm, config,
 preference), turned into the runner's grid like :mod:`reproduce.experiments` does for the ε tables.
 
-- **Table 1** (and Fig. 2): PBMORL under the three profiles of :mod:`pbmorl.go2_profiles`, and
+- **Table 1** (and Fig. 2): PBMORL under the three profiles of :mod:`pbmorl.core.go2_profiles`, and
   scalarised PPO with the basic and the complex reward for the five weight pairs (C_v, C_e).
 - **Table 5**: PBMORL on ``Go2-5obj-v0`` under the three profiles. The paper does not give the
   5-objective subtask count; Das–Dennis with H = 5 would give 126 policies, so we take H = 2
@@ -23,7 +23,7 @@ from typing import Any
 
 from baselines.scalarized_ppo import RSL_RL_PPO
 from envs.go2 import COMPLEX_WEIGHTS
-from pbmorl.go2_profiles import GO2_PROFILES
+from pbmorl.core.go2_profiles import GO2_PROFILES
 from reproduce.budgets import BudgetLevel
 from reproduce.experiments import budget_spec
 from reproduce.runner import RunSpec

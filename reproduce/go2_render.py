@@ -26,7 +26,7 @@ def policy_frames(policy: dict[str, Any], times_s: Sequence[float], seed: int = 
                   width: int = 320, height: int = 240, task_id: str = "Go2-v0",
                   obs_clip: float = 10.0, norm_eps: float = 1e-8
                   ) -> tuple[list[np.ndarray], str]:
-    """Run ``policy`` (a decoded snapshot, :func:`pbmorl.snapshots.decode_policy`) for one
+    """Run ``policy`` (a decoded snapshot, :func:`pbmorl.core.snapshots.decode_policy`) for one
     episode from the seeded reset and render the frame at each of ``times_s`` (s).
 
     Returns:

@@ -3,14 +3,14 @@
     python -m reproduce.table1 [--budget smoke|small|paper] [--seeds K] [--executor local|ray]
                                [--workers N] [--address ADDR] [--no-run]
 
-A row's policy is the one the run returns as chosen (``extra["chosen"]``): for PBMORL the EP
-member of highest utility for the run's simulated DM (:class:`pbmorl.go2_profiles.Go2ProfileDM`,
-the paper's "representative policy"), for scalarised PPO its final policy. Its average speed
-(m/s) and average torque (N·m) are the evaluation measures of :mod:`pbmorl.moppo.evaluate`
-(total distance / total time and the mean over all steps of ‖τ‖₂, over the evaluation protocol's
-test runs; go2.md §7). Written under ``results/<budget>/``: ``<name>.csv`` (tidy: one row per
-table row and metric, mean, std, seeds, the paper's value), ``<name>_seeds.csv`` (every run's
-chosen policy), ``.md`` and ``.tex``.
+A row's policy is the one the run returns as chosen (``extra["chosen"]``): for PBMORL the EP member
+of highest utility for the run's simulated DM (:class:`pbmorl.core.go2_profiles.Go2ProfileDM`, the
+paper's "representative policy"), for scalarised PPO its final policy. Its average speed (m/s) and
+average torque (N·m) are the evaluation measures of :mod:`pbmorl.core.moppo.evaluate` (total
+distance / total time and the mean over all steps of ‖τ‖₂, over the evaluation protocol's test runs;
+go2.md §7). Written under ``results/<budget>/``: ``<name>.csv`` (tidy: one row per table row and
+metric, mean, std, seeds, the paper's value), ``<name>_seeds.csv`` (every run's chosen policy),
+``.md`` and ``.tex``.
 """
 
 from __future__ import annotations
@@ -28,7 +28,7 @@ import numpy as np
 import pandas as pd
 
 import envs
-from pbmorl.interface import RunResult
+from pbmorl.core.interface import RunResult
 from reproduce import paper as paper_mod
 from reproduce.budgets import BudgetLevel, get_budget, protocol_summary
 from reproduce.cli import (

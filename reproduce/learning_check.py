@@ -31,7 +31,7 @@ import pandas as pd
 import torch
 
 import envs  # noqa: F401  (registers the tasks)
-from pbmorl.moppo import MOPPO, MOPPOConfig
+from pbmorl.core.moppo import MOPPO, MOPPOConfig
 
 __all__ = ["run_ours", "run_sb3", "main"]
 

@@ -25,9 +25,9 @@ from scipy.stats import mannwhitneyu
 import envs
 from baselines.ra import RA
 from pbmorl.algorithm import PBMORL
-from pbmorl.decision import SimulatedDM, prefers_objective
-from pbmorl.interface import Budget, RunResult
-from pbmorl.metrics import eps_bar, eps_star
+from pbmorl.core.decision import SimulatedDM, prefers_objective
+from pbmorl.core.interface import Budget, RunResult
+from pbmorl.core.metrics import eps_bar, eps_star
 
 __all__ = ["main"]
 

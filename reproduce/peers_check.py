@@ -30,9 +30,9 @@ from baselines.pdmorl import PDMORL
 from baselines.pgmorl import PGMORL
 from baselines.ra import RA
 from pbmorl.algorithm import PBMORL
-from pbmorl.decision import SimulatedDM, prefers_objective
-from pbmorl.interface import RunResult
-from pbmorl.metrics import eps_bar, eps_star
+from pbmorl.core.decision import SimulatedDM, prefers_objective
+from pbmorl.core.interface import RunResult
+from pbmorl.core.metrics import eps_bar, eps_star
 from reproduce import registry
 from reproduce.budgets import PROTOCOLS, protocol_budget
 

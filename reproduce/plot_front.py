@@ -19,8 +19,8 @@ import numpy as np
 from matplotlib.lines import Line2D
 
 import envs
+from pbmorl.core.interface import RunResult
 from pbmorl.interactive.app import objective_units
-from pbmorl.interface import RunResult
 from reproduce.figures import load_records, plot_front_sets, save_as
 
 __all__ = ["main", "front_figure", "group_key", "MAX_LEGEND"]

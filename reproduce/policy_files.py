@@ -9,8 +9,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from pbmorl.atomic import atomic_write
-from pbmorl.interface import RunResult
+from pbmorl.core.atomic import atomic_write
+from pbmorl.core.interface import RunResult
 
 __all__ = ["POLICIES_FORMAT", "StoredPolicies", "policies_path", "write_policies",
            "load_policies"]

@@ -7,12 +7,12 @@ MOIA on MMSD only (Table 7); PD-MORL on MuJoCo only (Table 8); the others on eve
 MMSD. On the Go2 the paper runs PBMORL and scalarised PPO (Table 1), and PGMORL (Fig. 2C).
 
 A preference is ``"f1"``, ``"f2"`` or ``"f3"``: a simulated DM preferring that objective
-(:func:`pbmorl.decision.prefers_objective`); or ``"fz1"``..``"fz3"``: the fuzzy DM of App. D.5,
+(:func:`pbmorl.core.decision.prefers_objective`); or ``"fz1"``..``"fz3"``: the fuzzy DM of App. D.5,
 the linear utility 0.7·f_i + 0.3 shared equally by the other objectives
-(:func:`pbmorl.decision.fuzzy_preference`; 0.7/0.3 is the paper's example). A-posteriori
+(:func:`pbmorl.core.decision.fuzzy_preference`; 0.7/0.3 is the paper's example). A-posteriori
 methods ignore the DM; for them a grid may use :data:`NO_PREFERENCE` (``"none"``) to run once
 and score the output set per preference. On the Go2 a preference is one of §4.1's profiles,
-``"stationary"``, ``"moderate"`` or ``"high"`` (:mod:`pbmorl.go2_profiles`).
+``"stationary"``, ``"moderate"`` or ``"high"`` (:mod:`pbmorl.core.go2_profiles`).
 """
 
 from __future__ import annotations
@@ -30,9 +30,9 @@ from baselines.pgmorl import PGMORL
 from baselines.ra import RA
 from baselines.scalarized_ppo import ScalarizedPPO
 from pbmorl.algorithm import PBMORL
-from pbmorl.decision import SimulatedDM, fuzzy_preference, prefers_objective
-from pbmorl.go2_profiles import GO2_PROFILES, Go2ProfileDM
-from pbmorl.weights import das_dennis
+from pbmorl.core.decision import SimulatedDM, fuzzy_preference, prefers_objective
+from pbmorl.core.go2_profiles import GO2_PROFILES, Go2ProfileDM
+from pbmorl.core.weights import das_dennis
 
 __all__ = ["ALGORITHMS", "TASK_KINDS", "A_POSTERIORI", "NO_PREFERENCE", "algorithm_class",
            "applies", "tasks_for", "decision_maker", "check_run", "parallel_policies"]

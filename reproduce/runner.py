@@ -42,7 +42,7 @@ from tqdm import tqdm
 
 import envs
 from envs.batched import default_threads
-from pbmorl.interface import RunResult, RunStoppedError
+from pbmorl.core.interface import RunResult, RunStoppedError
 from reproduce import registry
 from reproduce.store import RECORD_ROOT, RecordStore, RunSpec
 
@@ -52,7 +52,7 @@ __all__ = ["RECORD_ROOT", "RunSpec", "RunInterrupted", "GridError", "GridStopped
 
 class RunInterrupted(RuntimeError):
     """A run was interrupted (its partial result is not stored); picklable, unlike
-    :class:`~pbmorl.interface.RunStoppedError`."""
+    :class:`~pbmorl.core.interface.RunStoppedError`."""
 
 
 class GridStopped(KeyboardInterrupt):

@@ -4,7 +4,7 @@ A run is identified by a :class:`RunSpec` (algorithm, task, preference, seed, bu
 env steps B, config, protocol) and stored at :meth:`RunSpec.record_path`,
 ``results/runs/<budget>/<algorithm>/<task>/<preference>_s<seed>_<config hash>.json`` (the
 ``paper`` protocol; ``<budget>-equal-compute`` for the other,
-:func:`reproduce.budgets.folder_name`): the :class:`~pbmorl.interface.RunResult` JSON with
+:func:`reproduce.budgets.folder_name`): the :class:`~pbmorl.core.interface.RunResult` JSON with
 the spec itself in ``extra["run_spec"]`` and its hash in ``extra["run_spec_hash"]``.
 
 - **Cache.** A valid record is a finished run and is not rerun. A record that does not parse, has
@@ -20,7 +20,7 @@ the spec itself in ``extra["run_spec"]`` and its hash in ``extra["run_spec_hash"
   process (or of another host: never broken, remove it by hand) is respected (what the grid then
   does: :func:`reproduce.runner.run_grid`'s ``locked``).
 - **EP policies.** Where a run kept the policies of its EP (:attr:`RunResult.policies`,
-  :mod:`pbmorl.recording`), :meth:`RecordStore.save` also writes ``<record>.policies.npz``
+  :mod:`pbmorl.core.recording`), :meth:`RecordStore.save` also writes ``<record>.policies.npz``
   beside the record (``X.json`` → ``X.policies.npz``; :func:`policies_path`), before the record
   and atomically like it (``.<name>.tmp-<host>-<pid>``, then a rename): an ``np.savez`` file,
   loadable with ``allow_pickle=False``, holding ``format``, ``record_checksum`` (the record's
@@ -44,8 +44,8 @@ import warnings
 from dataclasses import asdict, dataclass, field, fields
 from typing import Any
 
-from pbmorl.atomic import atomic_write
-from pbmorl.interface import RESULT_FORMAT, RunResult
+from pbmorl.core.atomic import atomic_write
+from pbmorl.core.interface import RESULT_FORMAT, RunResult
 from reproduce.budgets import check_protocol, folder_name, protocol_budget
 from reproduce.policy_files import (
     POLICIES_FORMAT,
@@ -145,7 +145,7 @@ class RunSpec:
 
     @property
     def run_budget(self):
-        """The :class:`~pbmorl.interface.Budget` the run gets (B read by its protocol)."""
+        """The :class:`~pbmorl.core.interface.Budget` the run gets (B read by its protocol)."""
         return protocol_budget(self.env_steps, self.protocol)
 
     @property

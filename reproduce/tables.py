@@ -1,6 +1,6 @@
 """Scores stored runs and writes a table beside the paper's numbers: tidy CSV, Markdown, LaTeX.
 
-- Per run and preference: ε* and ε̄ of the output set (:mod:`pbmorl.metrics`, thousands for
+- Per run and preference: ε* and ε̄ of the output set (:mod:`pbmorl.core.metrics`, thousands for
   MuJoCo as the paper prints them). A-posteriori runs (preference ``"none"``) are scored for
   every preference of their task.
 - Per (task, preferred objective, column, metric): mean, sample std (ddof 1) and seed count,
@@ -31,8 +31,8 @@ from scipy.stats import mannwhitneyu
 
 import envs
 from envs.mmsd_golden import golden_point
-from pbmorl.interface import RunResult
-from pbmorl.metrics import eps_bar, eps_star
+from pbmorl.core.interface import RunResult
+from pbmorl.core.metrics import eps_bar, eps_star
 from reproduce.budgets import BudgetLevel
 from reproduce.experiments import Experiment
 from reproduce.runner import RunSpec

@@ -4,8 +4,8 @@
                               [--seed S] [--steps N] [--reevaluate]
 
 Loads the record and its policies file (``<record>.policies.npz``, written beside the record
-by :meth:`reproduce.store.RecordStore.save` for runs made locally, :mod:`pbmorl.recording`),
-rebuilds the policy (a one-slot :class:`~pbmorl.moppo.MOPPO` for the record's task and
+by :meth:`reproduce.store.RecordStore.save` for runs made locally, :mod:`pbmorl.core.recording`),
+rebuilds the policy (a one-slot :class:`~pbmorl.core.moppo.MOPPO` for the record's task and
 config, ``restore(0, arrays)``) and runs one episode of the task's single gymnasium env:
 observations normalised by the policy's own statistics, the deterministic action (the
 Gaussian mean), as the evaluation protocol does. It prints the episode's objective vector
@@ -17,7 +17,7 @@ the stored vector exactly.
 
 Which member: ``--policy I`` (its index in ``ep_objectives``); else, with ``--preference fK``,
 the member that sets ε* for it: the one closest to the golden policy
-(:func:`reproduce.tables.golden_for`, :func:`pbmorl.metrics.epsilon`); else the policy the run
+(:func:`reproduce.tables.golden_for`, :func:`pbmorl.core.metrics.epsilon`); else the policy the run
 chose where its record names one (``extra["chosen"]``: the Go2's profile DMs, Scalarized PPO),
 the only member of a one-member EP, or the ε*-setting member for the record's own preference.
 A-posteriori records (preference ``none``) with several members need ``--policy`` or
@@ -60,7 +60,7 @@ RERUN_HINT = ("records keep their EP policies only when the run was made locally
               "the record aside), then watch the new record")
 
 
-# algorithms whose records never get a policies file (pbmorl.recording)
+# algorithms whose records never get a policies file (pbmorl.core.recording)
 KEEPS_NO_POLICIES = {"MOIA": "its output is open-loop action schedules, not policies",
                      "PD-MORL": "its policies are TD3 networks, not MOPPO slots"}
 
@@ -101,7 +101,7 @@ def choose_member(result: Any, stored: Sequence[int], policy: int | None,
         WatchError: an index out of range, no stored policy for it, no way to choose one.
     """
     import envs
-    from pbmorl.metrics import epsilon
+    from pbmorl.core.metrics import epsilon
 
     F = np.asarray(result.ep_objectives, dtype=float)
     n = len(F)
@@ -147,8 +147,8 @@ def choose_member(result: Any, stored: Sequence[int], policy: int | None,
 
 def rebuild(result: Any, arrays: Mapping[str, Any]) -> Any:
     """A one-slot MOPPO for the record's task and MOPPO config holding the stored policy."""
-    from pbmorl.moppo import MOPPO, MOPPOConfig, config_from_dict
-    from pbmorl.recording import restore_policy
+    from pbmorl.core.moppo import MOPPO, MOPPOConfig, config_from_dict
+    from pbmorl.core.recording import restore_policy
 
     meta = json.loads(str(arrays["meta"]))
     source = json.loads(str(arrays["source"])) if "source" in arrays else {}
@@ -163,7 +163,7 @@ def rebuild(result: Any, arrays: Mapping[str, Any]) -> Any:
 
 
 def _acting(trainer: Any) -> Any:
-    from pbmorl.moppo.policy import Conditioned
+    from pbmorl.core.moppo.policy import Conditioned
     return (Conditioned(trainer.policy, trainer.eval_conditions) if trainer.condition_dim
             else trainer.policy)
 
@@ -289,7 +289,7 @@ def write_video(frames: Sequence[np.ndarray], path: str, frame_dt: float) -> Non
 
 
 def _load(path: str) -> tuple[Any, str | None]:
-    from pbmorl.interface import RunResult
+    from pbmorl.core.interface import RunResult
     try:
         with open(path) as fh:
             raw = json.load(fh)
@@ -390,7 +390,7 @@ def watch(args: argparse.Namespace) -> None:
         if "MUJOCO_GL" not in str(err):
             raise
         raise WatchError(f"{NO_GL} ({err})") from None
-    from pbmorl.moppo.evaluate import Evaluator
+    from pbmorl.core.moppo.evaluate import Evaluator
 
     if args.out is not None:
         check_output(args.out)  # before the episode runs

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from pbmorl.consult import acquisition, random_pair, select_pair
-from pbmorl.decision import (
+from pbmorl.core.decision import (
     Answer,
     ConsoleDM,
     DecisionMakerStopped,
@@ -17,8 +17,8 @@ from pbmorl.decision import (
     fuzzy_preference,
     prefers_objective,
 )
+from pbmorl.core.weights import das_dennis
 from pbmorl.translate import biased_weights, promising_count, translate
-from pbmorl.weights import das_dennis
 
 
 def test_acquisition_formula_and_ucb_ordering():

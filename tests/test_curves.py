@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from envs.mmsd_golden import golden_point
-from pbmorl.interface import Budget, EvaluatedPoint, RunResult
+from pbmorl.core.interface import Budget, EvaluatedPoint, RunResult
 from reproduce import curves
 from reproduce.curves import algorithm_curves, align, best_so_far, curves_figure
 

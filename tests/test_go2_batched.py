@@ -13,10 +13,10 @@ import pytest
 
 import envs
 from envs.go2 import COMPLEX_WEIGHTS, Go2Env
-from pbmorl.decision import Answer, QueryContext
-from pbmorl.go2_profiles import GO2_PROFILES, Go2ProfileDM, go2_utility
-from pbmorl.moppo.evaluate import Evaluator
-from pbmorl.snapshots import decode_policy, encode_policy
+from pbmorl.core.decision import Answer, QueryContext
+from pbmorl.core.go2_profiles import GO2_PROFILES, Go2ProfileDM, go2_utility
+from pbmorl.core.moppo.evaluate import Evaluator
+from pbmorl.core.snapshots import decode_policy, encode_policy
 
 
 def _singles(task: str, n: int, seed: int, **kw) -> tuple[list[Go2Env], list[np.ndarray]]:
@@ -192,7 +192,7 @@ def test_profile_dm_answers_by_measures_and_chooses_from_the_ep():
 
 
 def test_snapshot_codec_round_trip():
-    from pbmorl.moppo import MOPPO, MOPPOConfig
+    from pbmorl.core.moppo import MOPPO, MOPPOConfig
 
     trainer = MOPPO("MO-Swimmer-v2", np.array([[0.5, 0.5]]), MOPPOConfig(num_envs=1,
                     num_steps=32, num_minibatches=1, torch_threads=1), seed=0)
@@ -211,7 +211,7 @@ _TINY = {"num_envs": 2, "num_steps": 64, "num_minibatches": 4, "update_epochs": 
 
 def test_pbmorl_on_go2_answers_follow_the_profile():
     from pbmorl.algorithm import PBMORL
-    from pbmorl.interface import Budget
+    from pbmorl.core.interface import Budget
 
     dm = Go2ProfileDM("high")
     r = PBMORL().run("Go2-v0", Budget(6 * 128 * 6), 0, decision_maker=dm,
@@ -232,7 +232,7 @@ def test_pbmorl_on_go2_answers_follow_the_profile():
 @pytest.mark.parametrize("reward", ["basic", "complex"])
 def test_scalarized_ppo_runs_and_is_deterministic(reward):
     from baselines.scalarized_ppo import RSL_RL_PPO, ScalarizedPPO
-    from pbmorl.interface import Budget
+    from pbmorl.core.interface import Budget
 
     config = {"reward": reward, "weights": list(COMPLEX_WEIGHTS[3]), "eval_every": 2,
               "moppo": {**RSL_RL_PPO, **_TINY}}

@@ -15,7 +15,7 @@ import uuid
 import numpy as np
 import pytest
 
-from pbmorl.interface import Budget, RunResult
+from pbmorl.core.interface import Budget, RunResult
 from reproduce.budgets import get_budget
 from reproduce.experiments import EXPERIMENTS
 from reproduce.store import RecordStore, content_checksum
@@ -151,7 +151,7 @@ def test_all_passes_each_module_only_its_own_tasks(tmp_path, capsys):
 
 
 def test_atomic_write_keeps_the_old_file_when_a_write_fails(tmp_path):
-    from pbmorl.atomic import atomic_write
+    from pbmorl.core.atomic import atomic_write
     path = tmp_path / "sub" / "record.json"
     atomic_write(path, lambda fh: fh.write("old"))
     assert path.read_text() == "old"

@@ -19,9 +19,9 @@ import numpy as np
 import pytest
 
 from pbmorl.algorithm import PBMORL
-from pbmorl.decision import SimulatedDM, fuzzy_preference
+from pbmorl.core.decision import SimulatedDM, fuzzy_preference
+from pbmorl.core.interface import Budget, RunResult
 from pbmorl.interactive.scripted import server_url
-from pbmorl.interface import Budget, RunResult
 
 webdriver = pytest.importorskip("selenium.webdriver", reason="selenium is not installed")
 CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")

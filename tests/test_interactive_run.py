@@ -11,9 +11,15 @@ import numpy as np
 import pytest
 
 from pbmorl.algorithm import PBMORL
-from pbmorl.decision import ConsoleDM, QueryContext, SimulatedDM, fuzzy_preference, wants_context
+from pbmorl.core.decision import (
+    ConsoleDM,
+    QueryContext,
+    SimulatedDM,
+    fuzzy_preference,
+    wants_context,
+)
+from pbmorl.core.interface import Budget, RunResult
 from pbmorl.interactive.scripted import post, server_url, wait_for
-from pbmorl.interface import Budget, RunResult
 
 TINY_MOPPO = {"num_envs": 2, "num_steps": 32, "num_minibatches": 4, "update_epochs": 2,
               "torch_threads": 1}
@@ -55,7 +61,7 @@ def test_context_is_given_only_when_asked_for_and_changes_nothing():
             assert meta["format"] == "pbmorl-policy-v1" and meta["task_id"] == task
         assert (ctx.ep_mean is None) == (i == 0)
     # a shown policy's snapshot is the policy: loaded into a fresh trainer it evaluates to F
-    from pbmorl.moppo import MOPPO, MOPPOConfig
+    from pbmorl.core.moppo import MOPPO, MOPPOConfig
 
     F = dm.contexts[2].pair[1]
     fresh = MOPPO(task, np.array([[0.5, 0.5]]), MOPPOConfig(**TINY_MOPPO), seed=3)
@@ -167,8 +173,8 @@ def test_closing_the_session_stops_the_run_cleanly(tmp_path):
 def test_rollout_video_or_a_clear_placeholder(tmp_path, monkeypatch):
     import gymnasium
 
+    from pbmorl.core.moppo import MOPPO
     from pbmorl.interactive.render import render_rollout
-    from pbmorl.moppo import MOPPO
 
     snap = MOPPO("MO-Swimmer-v2", np.array([[0.5, 0.5]]), seed=0).snapshot(0)
     out = render_rollout("MO-Swimmer-v2", snap, tmp_path / "a.gif", width=48, height=36,

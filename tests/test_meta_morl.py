@@ -9,10 +9,10 @@ import torch
 
 import baselines.meta_morl as meta_morl
 from baselines.meta_morl import METAMORL, _broadcast, _initial_state, _meta_state
-from pbmorl.decision import SimulatedDM, a_priori_weights, prefers_objective
-from pbmorl.interface import Budget
-from pbmorl.moppo import MOPPO, MOPPOConfig
-from pbmorl.weights import das_dennis
+from pbmorl.core.decision import SimulatedDM, a_priori_weights, prefers_objective
+from pbmorl.core.interface import Budget
+from pbmorl.core.moppo import MOPPO, MOPPOConfig
+from pbmorl.core.weights import das_dennis
 
 FAST = {"moppo": {"torch_threads": 1, "num_minibatches": 4, "update_epochs": 4}}
 SMALL = MOPPOConfig(num_envs=2, num_steps=64, num_minibatches=4, update_epochs=1,

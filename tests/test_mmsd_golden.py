@@ -9,7 +9,7 @@ from scipy.optimize import minimize
 
 from envs import make_batched
 from envs.mmsd_golden import golden_point, golden_points
-from pbmorl.metrics import eps_bar, eps_star
+from pbmorl.core.metrics import eps_bar, eps_star
 
 T = 12
 TOL = 1e-9

@@ -6,9 +6,9 @@ import numpy as np
 import pytest
 
 from baselines.moia import MOIA, crowding_distance, polynomial_mutation, sbx
-from pbmorl.archive import nondominated_mask
-from pbmorl.interface import Budget
-from pbmorl.metrics import hypervolume
+from pbmorl.core.archive import nondominated_mask
+from pbmorl.core.interface import Budget
+from pbmorl.core.metrics import hypervolume
 
 
 def test_crowding_distance_hand_built():

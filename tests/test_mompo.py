@@ -7,8 +7,8 @@ import pytest
 
 import envs
 from baselines.mompo import MOMPO, improved_weights, temperature
-from pbmorl.decision import SimulatedDM, a_priori_weights, fuzzy_preference, prefers_objective
-from pbmorl.interface import Budget
+from pbmorl.core.decision import SimulatedDM, a_priori_weights, fuzzy_preference, prefers_objective
+from pbmorl.core.interface import Budget
 
 TINY = {"moppo": {"num_envs": 2, "num_steps": 64, "num_minibatches": 4, "update_epochs": 2,
                   "torch_threads": 1}}

@@ -6,10 +6,10 @@ import numpy as np
 import pytest
 import torch
 
-from pbmorl.moppo.gae import gae, scalarize_advantages, tchebycheff_weights
-from pbmorl.moppo.normalize import ObsNormalizer, ReturnNormalizer, RunningMeanStd
-from pbmorl.moppo.optim import BatchedAdam, clip_grad_norm_per_slot
-from pbmorl.moppo.policy import PolicyPopulation
+from pbmorl.core.moppo.gae import gae, scalarize_advantages, tchebycheff_weights
+from pbmorl.core.moppo.normalize import ObsNormalizer, ReturnNormalizer, RunningMeanStd
+from pbmorl.core.moppo.optim import BatchedAdam, clip_grad_norm_per_slot
+from pbmorl.core.moppo.policy import PolicyPopulation
 
 
 def test_gae_hand_computed():

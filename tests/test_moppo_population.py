@@ -7,8 +7,8 @@ import numpy as np
 import pytest
 import torch
 
-from pbmorl.moppo import MOPPO, MOPPOConfig, MOPPODivergedError, config_from_dict
-from pbmorl.weights import das_dennis
+from pbmorl.core.moppo import MOPPO, MOPPOConfig, MOPPODivergedError, config_from_dict
+from pbmorl.core.weights import das_dennis
 
 SMALL = MOPPOConfig(num_envs=2, num_steps=32, num_minibatches=4, update_epochs=2,
                     torch_threads=1)
@@ -38,7 +38,7 @@ def test_clone_copies_policy_normalisers_optimizer_and_weight():
 
 def test_clone_then_identical_training_data_gives_identical_updates():
     """Two slots holding the same state and fed the same batch end in the same state."""
-    from pbmorl.moppo.update import ppo_update
+    from pbmorl.core.moppo.update import ppo_update
     p = make(K=2)
     p.step()
     p.clone(0, 1)

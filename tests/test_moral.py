@@ -8,8 +8,8 @@ import pytest
 
 import envs
 from baselines.moral import MORAL, BradleyTerryPosterior, MORALConfig
-from pbmorl.decision import SimulatedDM, fuzzy_preference, prefers_objective
-from pbmorl.interface import Budget
+from pbmorl.core.decision import SimulatedDM, fuzzy_preference, prefers_objective
+from pbmorl.core.interface import Budget
 
 TINY = {"moppo": {"num_envs": 2, "num_steps": 64, "num_minibatches": 4, "update_epochs": 2,
                   "torch_threads": 1}, "n_queries": 4, "n_samples": 300, "warmup": 200}

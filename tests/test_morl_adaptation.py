@@ -7,11 +7,11 @@ import pytest
 import torch
 
 from baselines.morl_adaptation import MORLAdaptation, envelope_targets, envelope_values
-from pbmorl.decision import SimulatedDM, prefers_objective
-from pbmorl.interface import Budget
-from pbmorl.moppo import MOPPO, MOPPOConfig
-from pbmorl.moppo.policy import Conditioned
-from pbmorl.moppo.update import ppo_update
+from pbmorl.core.decision import SimulatedDM, prefers_objective
+from pbmorl.core.interface import Budget
+from pbmorl.core.moppo import MOPPO, MOPPOConfig
+from pbmorl.core.moppo.policy import Conditioned
+from pbmorl.core.moppo.update import ppo_update
 
 TINY = MOPPOConfig(num_envs=2, num_steps=16, num_minibatches=1, update_epochs=1,
                    torch_threads=1)

@@ -22,7 +22,7 @@ from matplotlib.figure import Figure
 import envs
 import reproduce.cli as cli
 import reproduce.go2_tables as go2_tables
-from pbmorl.interface import EvaluatedPoint, RunResult
+from pbmorl.core.interface import EvaluatedPoint, RunResult
 from reproduce.all import MODULES
 
 GO2 = ("table1", "table5", "table13", "table14", "table15", "fig2", "fig9")

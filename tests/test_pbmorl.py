@@ -9,9 +9,9 @@ import pytest
 
 import envs
 from pbmorl.algorithm import PBMORL, query_schedule
-from pbmorl.archive import nondominated_mask
-from pbmorl.decision import ConsoleDM, SimulatedDM, prefers_objective
-from pbmorl.interface import Budget, RunResult, RunStoppedError
+from pbmorl.core.archive import nondominated_mask
+from pbmorl.core.decision import ConsoleDM, SimulatedDM, prefers_objective
+from pbmorl.core.interface import Budget, RunResult, RunStoppedError
 
 TINY_MOPPO = {"num_envs": 2, "num_steps": 32, "num_minibatches": 4, "update_epochs": 2,
               "torch_threads": 1}

@@ -11,13 +11,13 @@ import pytest
 
 from baselines.mompo import MOMPO
 from pbmorl.algorithm import PBMORL
-from pbmorl.archive import ParetoArchive, prune_by_utility
-from pbmorl.decision import SimulatedDM, prefers_objective
-from pbmorl.interface import Budget
-from pbmorl.moppo import MOPPO, MOPPOConfig
+from pbmorl.core.archive import ParetoArchive, prune_by_utility
+from pbmorl.core.decision import SimulatedDM, prefers_objective
+from pbmorl.core.interface import Budget
+from pbmorl.core.moppo import MOPPO, MOPPOConfig
+from pbmorl.core.weights import das_dennis
 from pbmorl.stored import StoredPopulation
 from pbmorl.translate import Task
-from pbmorl.weights import das_dennis
 from reproduce.budgets import folder_name, get_budget, protocol_budget
 from reproduce.experiments import EXPERIMENTS
 

@@ -20,8 +20,8 @@ from baselines.pdmorl import (
     sample_in_cell,
     twin_target,
 )
-from pbmorl.interface import Budget, RunResult
-from pbmorl.weights import das_dennis
+from pbmorl.core.interface import Budget, RunResult
+from pbmorl.core.weights import das_dennis
 
 TINY = {"batch_size": 32, "hidden": 32, "learning_starts": 0, "prerun_share": 0.5,
         "eval_every": 10**6, "torch_threads": 1}

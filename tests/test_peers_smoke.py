@@ -9,8 +9,8 @@ from baselines.meta_morl import METAMORL
 from baselines.mompo import MOMPO
 from baselines.moral import MORAL
 from baselines.morl_adaptation import MORLAdaptation
-from pbmorl.decision import SimulatedDM, prefers_objective
-from pbmorl.interface import Budget, RunResult
+from pbmorl.core.decision import SimulatedDM, prefers_objective
+from pbmorl.core.interface import Budget, RunResult
 
 ALL = list(envs.MUJOCO_TASK_IDS) + ["MMSD-v1", "MMSD-ref-v1"]
 

@@ -15,8 +15,8 @@ from baselines.pgmorl import (
     greedy_select,
     hyperbolic,
 )
-from pbmorl.interface import Budget
-from pbmorl.metrics import hypervolume, sparsity
+from pbmorl.core.interface import Budget
+from pbmorl.core.metrics import hypervolume, sparsity
 
 TINY = {"moppo": {"num_envs": 2, "num_steps": 64, "num_minibatches": 4, "update_epochs": 2,
                   "torch_threads": 1}}

@@ -7,7 +7,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 import pytest
 
-from pbmorl.interface import Budget, RunResult
+from pbmorl.core.interface import Budget, RunResult
 from reproduce import plot_front
 from reproduce.plot_front import MAX_LEGEND, front_figure
 

@@ -11,9 +11,9 @@ import os
 import numpy as np
 import pytest
 
-from pbmorl.interface import Budget, RunResult
-from pbmorl.moppo import MOPPO, MOPPOConfig
-from pbmorl.recording import POLICY_TAG, RunRecorder, restore_policy
+from pbmorl.core.interface import Budget, RunResult
+from pbmorl.core.moppo import MOPPO, MOPPOConfig
+from pbmorl.core.recording import POLICY_TAG, RunRecorder, restore_policy
 from reproduce.runner import execute
 from reproduce.store import (
     POLICIES_FORMAT,

@@ -8,9 +8,9 @@ import torch
 
 import envs
 from baselines.ra import RA, RAConfig
-from pbmorl.archive import nondominated_mask
-from pbmorl.interface import Algorithm, Budget, RunResult, RunStoppedError
-from pbmorl.moppo import MOPPO
+from pbmorl.core.archive import nondominated_mask
+from pbmorl.core.interface import Algorithm, Budget, RunResult, RunStoppedError
+from pbmorl.core.moppo import MOPPO
 
 TINY = {"moppo": {"num_envs": 2, "num_steps": 32, "num_minibatches": 4, "update_epochs": 2,
                   "torch_threads": 1}}

@@ -12,7 +12,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from pbmorl.interface import Budget, RunResult
+from pbmorl.core.interface import Budget, RunResult
 from reproduce import registry
 from reproduce.budgets import get_budget
 from reproduce.go2_experiments import GO2_EXPERIMENTS, get_go2_experiment
@@ -142,7 +142,7 @@ def test_snapshots_render_offscreen_with_egl(tmp_path):
 import os
 os.environ["MUJOCO_GL"] = "egl"
 import numpy as np
-from pbmorl.moppo import MOPPO, MOPPOConfig
+from pbmorl.core.moppo import MOPPO, MOPPOConfig
 from reproduce.go2_render import policy_frames
 t = MOPPO("Go2-v0", np.array([[0.5, 0.5]]), MOPPOConfig(num_envs=1, num_steps=32,
           num_minibatches=1, torch_threads=1), seed=0)

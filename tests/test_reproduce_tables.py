@@ -10,7 +10,7 @@ import pandas as pd
 import pytest
 from scipy.stats import mannwhitneyu
 
-from pbmorl.interface import Budget, RunResult
+from pbmorl.core.interface import Budget, RunResult
 from reproduce.budgets import BUDGETS, get_budget, setting_of
 from reproduce.experiments import EXPERIMENTS, get_experiment
 from reproduce.tables import score, sign_checks, summarise, to_latex, to_markdown

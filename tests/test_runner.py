@@ -17,7 +17,7 @@ import warnings
 import pytest
 
 from baselines.mompo import MOMPO
-from pbmorl.interface import RunStoppedError
+from pbmorl.core.interface import RunStoppedError
 from reproduce import registry, runner
 from reproduce.runner import GridError, RecordStore, RunSpec, execute, run_grid
 

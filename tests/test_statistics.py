@@ -11,7 +11,7 @@ import pandas as pd
 import pytest
 
 from envs.mmsd_golden import golden_point
-from pbmorl.interface import Budget, RunResult
+from pbmorl.core.interface import Budget, RunResult
 from reproduce.budgets import get_budget
 from reproduce.experiments import EXPERIMENTS
 from reproduce.tables import (

@@ -17,8 +17,8 @@ import pytest
 
 import envs
 from baselines.ra import RA
-from pbmorl.interface import Budget, RunResult
-from pbmorl.metrics import epsilon
+from pbmorl.core.interface import Budget, RunResult
+from pbmorl.core.metrics import epsilon
 from reproduce import watch
 from reproduce.runner import execute
 from reproduce.store import RecordStore, RunSpec, write_policies

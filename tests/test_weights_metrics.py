@@ -7,9 +7,9 @@ from math import comb
 import numpy as np
 import pytest
 
-from pbmorl.archive import ParetoArchive, nondominated_mask
-from pbmorl.metrics import best_utility, eps_bar, eps_star, hypervolume, sparsity
-from pbmorl.weights import check_weights, das_dennis
+from pbmorl.core.archive import ParetoArchive, nondominated_mask
+from pbmorl.core.metrics import best_utility, eps_bar, eps_star, hypervolume, sparsity
+from pbmorl.core.weights import check_weights, das_dennis
 
 
 @pytest.mark.parametrize(("m", "H", "n"), [(2, 5, 6), (3, 5, 21), (2, 20, 21), (3, 20, 231)])

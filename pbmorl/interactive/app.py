@@ -142,11 +142,11 @@ def main(argv: list[str] | None = None) -> int:
 
 def _run(a: argparse.Namespace, lock) -> int:
     from pbmorl.algorithm import PBMORL
-    from pbmorl.decision import ConsoleDM
+    from pbmorl.core.decision import ConsoleDM
+    from pbmorl.core.interface import Budget, RunResult, RunStoppedError
     from pbmorl.interactive.dm import LoggedDM, WebDM
     from pbmorl.interactive.server import SessionState, start_server
     from pbmorl.interactive.session import Session, SessionMismatchError
-    from pbmorl.interface import Budget, RunResult, RunStoppedError
 
     config = json.loads(a.config) if a.config else None
     if a.queries is not None:

@@ -1,7 +1,7 @@
 """The web decision maker: PBMORL's DecisionMaker protocol answered on the page.
 
 :class:`WebDM` declares ``wants_context`` so PBMORL gives it the query's context
-(:class:`pbmorl.decision.QueryContext`). ``compare`` answers logged queries from the session's
+(:class:`pbmorl.core.decision.QueryContext`). ``compare`` answers logged queries from the session's
 log (catching up, nothing shown), and otherwise stores both policies (``.npz``, the MOPPO
 snapshot format) and their rollout videos in ``queries/qNNN/``, shows the question and blocks
 until the page answers; a closed session raises :class:`DecisionMakerStopped`. The final context
@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from pbmorl.decision import Answer, DecisionMakerStopped, QueryContext
+from pbmorl.core.decision import Answer, DecisionMakerStopped, QueryContext
 from pbmorl.interactive.render import render_rollout
 from pbmorl.interactive.server import SessionState
 from pbmorl.interactive.session import Session

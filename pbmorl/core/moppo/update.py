@@ -12,9 +12,9 @@ from dataclasses import dataclass
 import numpy as np
 import torch
 
-from pbmorl.moppo.config import MOPPOConfig
-from pbmorl.moppo.optim import BatchedAdam, clip_grad_norm_per_slot
-from pbmorl.moppo.policy import PolicyPopulation
+from pbmorl.core.moppo.config import MOPPOConfig
+from pbmorl.core.moppo.optim import BatchedAdam, clip_grad_norm_per_slot
+from pbmorl.core.moppo.policy import PolicyPopulation
 
 __all__ = ["UpdateStats", "NonFiniteLossError", "ppo_update"]
 

@@ -6,7 +6,7 @@ run stops early, with everything evaluated so far).
 recorder keeps the policy of every point the EP admits, taken right after the evaluation that
 produced the point; it lives in the member's tag, so it leaves the EP with the member (dominated
 later, PBMORL's pruning) and memory stays bounded by the EP's size. Only admitted points are
-snapshotted. A kept policy is the slot's :meth:`~pbmorl.moppo.MOPPO.snapshot` without the Adam
+snapshotted. A kept policy is the slot's :meth:`~pbmorl.core.moppo.MOPPO.snapshot` without the Adam
 moments (``adam/*``: two thirds of it, not needed to run or evaluate the policy; ``adam_steps``
 stays in ``meta``), plus ``source`` (JSON: the simulator options and the evaluation protocol's
 seed and episode count) and, for a conditioned policy, ``eval/condition``. :func:`restore_policy`
@@ -32,13 +32,13 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from pbmorl.archive import ParetoArchive
-from pbmorl.decision import DecisionMakerStopped
-from pbmorl.interface import Budget, EvaluatedPoint, RunResult, RunStoppedError
-from pbmorl.moppo.population import MOPPODivergedError
+from pbmorl.core.archive import ParetoArchive
+from pbmorl.core.decision import DecisionMakerStopped
+from pbmorl.core.interface import Budget, EvaluatedPoint, RunResult, RunStoppedError
+from pbmorl.core.moppo.population import MOPPODivergedError
 
 if TYPE_CHECKING:
-    from pbmorl.moppo import MOPPO
+    from pbmorl.core.moppo import MOPPO
 
 __all__ = ["RunRecorder", "STOPS", "SlotSnapshot", "slot_snapshots", "restore_policy",
            "POLICY_TAG"]
@@ -60,7 +60,7 @@ def slot_snapshots(trainer: MOPPO, env_options: Mapping[str, Any] | None = None,
         env_options: the simulator options the trainer was built with (needed to rebuild it:
             they may change the reward's size).
         eval_env_options: the evaluation simulator's options (default: ``env_options`` less
-            ``nthread``, as :class:`~pbmorl.moppo.MOPPO` builds its evaluator).
+            ``nthread``, as :class:`~pbmorl.core.moppo.MOPPO` builds its evaluator).
     """
     options = dict(env_options or {})
     evaluation = ({k: v for k, v in options.items() if k != "nthread"}
@@ -82,7 +82,7 @@ def slot_snapshots(trainer: MOPPO, env_options: Mapping[str, Any] | None = None,
 
 
 def restore_policy(trainer: MOPPO, k: int, arrays: Mapping[str, Any]) -> dict[str, Any]:
-    """Load a kept EP policy (or a whole :meth:`~pbmorl.moppo.MOPPO.snapshot`) into slot k of
+    """Load a kept EP policy (or a whole :meth:`~pbmorl.core.moppo.MOPPO.snapshot`) into slot k of
     ``trainer``, with its evaluation condition where it has one; returns the snapshot's metadata.
     Without stored optimiser moments the slot gets a fresh Adam state (zero moments, 0 steps)."""
     full = {key: arrays[key] for key in arrays}

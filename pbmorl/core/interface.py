@@ -10,12 +10,12 @@ from __future__ import annotations
 
 import json
 import os
-from dataclasses import asdict, dataclass, field
-from typing import Any, Protocol, runtime_checkable
+from dataclasses import asdict, dataclass, field, fields, is_dataclass
+from typing import Any, ClassVar, Protocol, runtime_checkable
 
 import numpy as np
 
-__all__ = ["Budget", "EvaluatedPoint", "RunResult", "Algorithm", "RunStoppedError"]
+__all__ = ["Budget", "EvaluatedPoint", "RunResult", "Algorithm", "AlgorithmBase", "RunStoppedError"]
 
 RESULT_FORMAT = "pbmorl-run-v1"
 
@@ -53,7 +53,7 @@ class EvaluatedPoint:
         env_steps: training env steps of the run when it was evaluated.
         iteration: the run's iteration. slot: the population slot.
         measures: the task's evaluation measures of this policy (the Go2's ``speed`` in m/s,
-            ``torque`` in N·m, ``survived``; :mod:`pbmorl.moppo.evaluate`), None elsewhere.
+            ``torque`` in N·m, ``survived``; :mod:`pbmorl.core.moppo.evaluate`), None elsewhere.
     """
 
     objectives: tuple[float, ...]
@@ -87,7 +87,7 @@ class RunResult:
         extra: algorithm-specific data (e.g. the GP's predictions per round).
         policies: in memory only, never serialised (``to_dict``/``to_json`` leave it out, so
             records stay byte-identical): per EP member, in ``ep_objectives`` order, the arrays
-            of its policy (a MOPPO slot snapshot, :func:`pbmorl.recording.slot_snapshots`) or
+            of its policy (a MOPPO slot snapshot, :func:`pbmorl.core.recording.slot_snapshots`) or
             None where none was kept; None when the run kept none.
             :meth:`reproduce.store.RecordStore.save` writes them beside the record
             (``<record>.policies.npz``); a loaded record has None.
@@ -156,7 +156,7 @@ class RunResult:
 
     def save(self, path: str | os.PathLike) -> None:
         """Write atomically: a temporary file in the same folder, then a rename."""
-        from pbmorl.atomic import atomic_write
+        from pbmorl.core.atomic import atomic_write
         text = self.to_json()
         atomic_write(path, lambda fh: fh.write(text))
 
@@ -185,3 +185,64 @@ class Algorithm(Protocol):
             config: Any = None, progress: bool = True) -> RunResult:
         """Run once; raises :class:`RunStoppedError` (with the partial result) on early stop."""
         ...
+
+
+class AlgorithmBase:
+    """What every algorithm class of the suite declares about itself, checked when it is defined.
+
+    Class attributes:
+        name: the name the paper's tables print (``"PBMORL"``, ``"META-MORL"``).
+        config_class: its config dataclass (a ``moppo`` field makes it a MOPPO learner).
+        task_kinds: the task kinds (``envs.task_spec(t).kind``) it runs on in the paper's
+            experiments; None: every kind.
+        a_posteriori: its output set does not depend on the decision maker (it runs once per
+            task and seed, and the set is scored for every preference).
+        queries: it asks the decision maker ``n_queries`` questions (a query budget).
+        parallel: it trains K policies in parallel, K the Das–Dennis count of its
+            ``weight_divisions`` (H = 5: 6 for m = 2, 21 for m = 3); under the paper's protocol
+            each is charged the per-policy budget.
+    """
+
+    name: ClassVar[str]
+    config_class: ClassVar[type]
+    task_kinds: ClassVar[frozenset[str] | None] = None
+    a_posteriori: ClassVar[bool] = False
+    queries: ClassVar[bool] = False
+    parallel: ClassVar[bool] = False
+
+    def __init_subclass__(cls, **kwargs: Any) -> None:
+        super().__init_subclass__(**kwargs)
+        name = cls.__dict__.get("name", getattr(cls, "name", None))
+        if not isinstance(name, str) or not name:
+            raise TypeError(f"{cls.__qualname__} must declare a non-empty str ``name``")
+        if not is_dataclass(getattr(cls, "config_class", None)):
+            raise TypeError(f"{cls.__qualname__}.config_class must be a dataclass")
+        kinds = cls.task_kinds
+        if kinds is not None and not (isinstance(kinds, frozenset) and kinds
+                                      and all(isinstance(k, str) for k in kinds)):
+            raise TypeError(f"{cls.__qualname__}.task_kinds must be None or a non-empty "
+                            f"frozenset of str, got {kinds!r}")
+        for flag in ("a_posteriori", "queries", "parallel"):
+            if not isinstance(getattr(cls, flag), bool):
+                raise TypeError(f"{cls.__qualname__}.{flag} must be a bool")
+        if not callable(getattr(cls, "run", None)):
+            raise TypeError(f"{cls.__qualname__} must define run()")
+
+    @classmethod
+    def uses_moppo(cls) -> bool:
+        """Whether its config has a ``moppo`` part (it learns with MOPPO)."""
+        return "moppo" in {f.name for f in fields(cls.config_class)}
+
+    @classmethod
+    def applies_to(cls, kind: str) -> bool:
+        """Whether it runs on tasks of ``kind`` in the paper's experiments."""
+        return cls.task_kinds is None or kind in cls.task_kinds
+
+    @classmethod
+    def parallel_policies(cls, n_obj: int, config: dict[str, Any] | None = None) -> int:
+        """K, the policies it trains in parallel on a task with ``n_obj`` objectives under
+        ``config`` (plain overrides): the Das–Dennis count for a parallel method, else 1."""
+        if not cls.parallel:
+            return 1
+        from pbmorl.core.weights import das_dennis
+        return len(das_dennis(n_obj, int((config or {}).get("weight_divisions", 5))))

@@ -16,7 +16,7 @@ from typing import Any
 
 import numpy as np
 
-from pbmorl.weights import das_dennis
+from pbmorl.core.weights import das_dennis
 
 __all__ = ["PerformanceBuffers"]
 

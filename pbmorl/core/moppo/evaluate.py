@@ -17,9 +17,9 @@ from __future__ import annotations
 import numpy as np
 
 import envs
-from pbmorl.moppo.normalize import ObsNormalizer
-from pbmorl.moppo.policy import Conditioned, PolicyPopulation
-from pbmorl.moppo.rollout import NonFiniteActionError
+from pbmorl.core.moppo.normalize import ObsNormalizer
+from pbmorl.core.moppo.policy import Conditioned, PolicyPopulation
+from pbmorl.core.moppo.rollout import NonFiniteActionError
 
 __all__ = ["Evaluator"]
 

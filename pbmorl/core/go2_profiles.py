@@ -2,7 +2,7 @@
 and high speed.
 
 The paper names the three profiles but gives no utility; these are the spec's (go2.md §6). The
-oracle reads the evaluation measures of each policy (:mod:`pbmorl.moppo.evaluate`, over the
+oracle reads the evaluation measures of each policy (:mod:`pbmorl.core.moppo.evaluate`, over the
 evaluation protocol's test runs): the average forward speed v̄ (m/s, total world-x distance over
 total time), the average torque τ̄ (N·m, mean over every step of ‖τ‖₂ of the 12 applied torques,
 each step's value the mean over its 4 substeps; go2.md §7) and the survived share L (mean episode
@@ -26,8 +26,8 @@ from typing import Any
 
 import numpy as np
 
-from pbmorl.decision import Answer, QueryContext
-from pbmorl.snapshots import encode_policy
+from pbmorl.core.decision import Answer, QueryContext
+from pbmorl.core.snapshots import encode_policy
 
 __all__ = ["GO2_PROFILES", "Go2Profile", "go2_utility", "Go2ProfileDM", "TIE"]
 

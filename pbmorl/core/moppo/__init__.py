@@ -1,7 +1,7 @@
 """Population-batched multi-objective PPO (PGMORL's MOPPO) on the batched simulator."""
 
-from pbmorl.moppo.config import MOPPOConfig, WithMOPPO, config_from_dict
-from pbmorl.moppo.population import MOPPO, IterationResult, MOPPODivergedError
+from pbmorl.core.moppo.config import MOPPOConfig, WithMOPPO, config_from_dict
+from pbmorl.core.moppo.population import MOPPO, IterationResult, MOPPODivergedError
 
 __all__ = ["MOPPO", "MOPPOConfig", "IterationResult", "MOPPODivergedError", "WithMOPPO",
            "config_from_dict"]

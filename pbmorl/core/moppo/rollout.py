@@ -12,8 +12,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from envs import BatchedEnv
-from pbmorl.moppo.normalize import ObsNormalizer, ReturnNormalizer
-from pbmorl.moppo.policy import PolicyPopulation
+from pbmorl.core.moppo.normalize import ObsNormalizer, ReturnNormalizer
+from pbmorl.core.moppo.policy import PolicyPopulation
 
 __all__ = ["RolloutBuffer", "RolloutCollector", "NonFiniteActionError"]
 
@@ -42,7 +42,7 @@ class RolloutBuffer:
         next_obs: (T, K, n, obs_dim) the normalised observation each step reached (the final
             one where an episode ended), or None unless the collector's ``keep_next_obs`` is set.
 
-    A population with conditioning inputs (:class:`~pbmorl.moppo.policy.Conditioned`) extends
+    A population with conditioning inputs (:class:`~pbmorl.core.moppo.policy.Conditioned`) extends
     ``obs`` (not ``next_obs``) with them after collection, so that ``obs`` holds the network
     inputs.
     """

@@ -18,16 +18,16 @@ import numpy as np
 import torch
 
 import envs
-from pbmorl.atomic import atomic_write
-from pbmorl.moppo.config import MOPPOConfig
-from pbmorl.moppo.evaluate import Evaluator
-from pbmorl.moppo.gae import gae, scalarize_advantages, tchebycheff_weights
-from pbmorl.moppo.normalize import ObsNormalizer, ReturnNormalizer
-from pbmorl.moppo.optim import BatchedAdam
-from pbmorl.moppo.policy import PARAM_NAMES, Conditioned, PolicyPopulation
-from pbmorl.moppo.rollout import NonFiniteActionError, RolloutCollector
-from pbmorl.moppo.update import NonFiniteLossError, UpdateStats, ppo_update
-from pbmorl.weights import check_weights
+from pbmorl.core.atomic import atomic_write
+from pbmorl.core.moppo.config import MOPPOConfig
+from pbmorl.core.moppo.evaluate import Evaluator
+from pbmorl.core.moppo.gae import gae, scalarize_advantages, tchebycheff_weights
+from pbmorl.core.moppo.normalize import ObsNormalizer, ReturnNormalizer
+from pbmorl.core.moppo.optim import BatchedAdam
+from pbmorl.core.moppo.policy import PARAM_NAMES, Conditioned, PolicyPopulation
+from pbmorl.core.moppo.rollout import NonFiniteActionError, RolloutCollector
+from pbmorl.core.moppo.update import NonFiniteLossError, UpdateStats, ppo_update
+from pbmorl.core.weights import check_weights
 
 __all__ = ["MOPPO", "MOPPODivergedError", "IterationResult"]
 
@@ -56,7 +56,7 @@ class IterationResult:
         train_env_steps, eval_env_steps: steps this iteration used.
         stats: per-slot update statistics.
         measures: the task's evaluation measures, name → (K,) (the Go2's speed, torque and
-            survived share; empty for the other tasks; see :mod:`pbmorl.moppo.evaluate`).
+            survived share; empty for the other tasks; see :mod:`pbmorl.core.moppo.evaluate`).
     """
 
     iteration: int
