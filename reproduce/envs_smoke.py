@@ -15,12 +15,14 @@ import os
 import sys
 import time
 from collections.abc import Sequence
+from typing import IO
 
 import numpy as np
 import pandas as pd
 from tqdm import tqdm
 
 import envs
+from pbmorl.core.atomic import atomic_write
 
 __all__ = ["smoke", "main"]
 
@@ -68,12 +70,12 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(table.to_string(index=False, na_rep="", float_format=lambda x: f"{x:.3f}"))
     command = "python -m reproduce.envs_smoke " + " ".join(
         sys.argv[1:] if argv is None else list(argv))
-    os.makedirs(os.path.dirname(args.output) or ".", exist_ok=True)
-    tmp = args.output + ".tmp"
-    with open(tmp, "w") as fh:
+
+    def write(fh: IO[str]) -> None:
         fh.write(f"# command: {command.strip()}\n")
         table.to_csv(fh, index=False)
-    os.replace(tmp, args.output)
+
+    atomic_write(args.output, write)
     print(f"wrote {args.output}")
     return 0
 

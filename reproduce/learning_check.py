@@ -31,6 +31,7 @@ import pandas as pd
 import torch
 
 import envs  # noqa: F401  (registers the tasks)
+from pbmorl.core.atomic import atomic_write
 from pbmorl.core.moppo import MOPPO, MOPPOConfig
 
 __all__ = ["run_ours", "run_sb3", "main"]
@@ -184,9 +185,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             t0 = time.perf_counter()
             curve = (run_ours if learner == "ours" else run_sb3)(seed, args.env_steps)
             curve["wall_time_s"] = time.perf_counter() - t0
-            tmp = path + ".tmp"
-            curve.to_csv(tmp, index=False)
-            os.replace(tmp, path)
+            atomic_write(path, lambda fh, c=curve: c.to_csv(fh, index=False))
             print(f"{learner} seed {seed}: final f1 {curve.f1.iloc[-1]:.1f} "
                   f"({curve.wall_time_s.iloc[0]:.0f} s)", flush=True)
     files = sorted(f for f in os.listdir(runs_dir) if f.endswith(f"_{args.env_steps}.csv"))

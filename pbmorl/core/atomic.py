@@ -8,13 +8,14 @@ import os
 from collections.abc import Callable
 from typing import IO, Any
 
-__all__ = ["atomic_write"]
+__all__ = ["atomic_write", "atomic_write_text"]
 
 
 def atomic_write(path: str | os.PathLike, write: Callable[[IO[Any]], None], binary: bool = False,
-                 tmp: str | None = None) -> None:
+                 tmp: str | None = None, mode: int | None = None) -> None:
     """Call ``write(fh)`` on a temporary file beside ``path`` (``tmp``, default
-    ``.<name>.tmp-<pid>``), fsync it and rename it to ``path``; creates the folder."""
+    ``.<name>.tmp-<pid>``), fsync it, give it permissions ``mode`` (e.g. ``0o600``; default the
+    umask's) and rename it to ``path``; creates the folder."""
     path = os.fspath(path)
     folder, name = os.path.split(path)
     os.makedirs(folder or ".", exist_ok=True)
@@ -24,8 +25,15 @@ def atomic_write(path: str | os.PathLike, write: Callable[[IO[Any]], None], bina
             write(fh)
             fh.flush()
             os.fsync(fh.fileno())
+        if mode is not None:
+            os.chmod(tmp, mode)
         os.replace(tmp, path)
     except BaseException:
         if os.path.exists(tmp):
             os.unlink(tmp)
         raise
+
+
+def atomic_write_text(path: str | os.PathLike, text: str, mode: int | None = None) -> None:
+    """Write ``text`` (UTF-8) to ``path`` atomically (:func:`atomic_write`)."""
+    atomic_write(path, lambda fh: fh.write(text.encode("utf-8")), binary=True, mode=mode)

@@ -19,6 +19,8 @@ from typing import Any
 
 import numpy as np
 
+from pbmorl.core.atomic import atomic_write
+
 os.environ.setdefault("MUJOCO_GL", "egl")
 
 __all__ = ["render_rollout", "policy_action"]
@@ -81,9 +83,9 @@ def render_rollout(task_id: str, snapshot: Any, path: str | os.PathLike, obs_cli
         finally:
             env.close()
         duration = int(round(1000 * every * (spec.dt or 0.04)))
-        tmp = f"{path}.tmp.gif"
-        frames[0].save(tmp, save_all=True, append_images=frames[1:], duration=duration, loop=0)
-        os.replace(tmp, path)
+        atomic_write(path, lambda fh: frames[0].save(fh, format="GIF", save_all=True,
+                                                     append_images=frames[1:],
+                                                     duration=duration, loop=0), binary=True)
         return {"video": os.path.basename(path), "note": "", "returns": total.tolist()}
     except Exception as err:  # no renderer (GL) or anything else: a placeholder, not a failure
         return {"video": None, "note": f"no renderer: {type(err).__name__}: {err}"[:300],

@@ -34,6 +34,8 @@ from typing import Any
 
 import numpy as np
 
+from pbmorl.core.atomic import atomic_write, atomic_write_text
+
 __all__ = ["Session", "SessionMismatchError", "atomic_write_text", "SESSION_FORMAT"]
 
 SESSION_FORMAT = "pbmorl-interactive-v1"
@@ -44,18 +46,6 @@ VALUE_ANSWER = {v: k for k, v in ANSWER_VALUE.items()}
 
 class SessionMismatchError(ValueError):
     """The session directory belongs to another run, or its log disagrees with the replay."""
-
-
-def atomic_write_text(path: str | os.PathLike, text: str, mode: int | None = None) -> None:
-    path = os.fspath(path)
-    tmp = f"{path}.tmp"
-    with open(tmp, "w", encoding="utf-8") as f:
-        f.write(text)
-        f.flush()
-        os.fsync(f.fileno())
-    if mode is not None:
-        os.chmod(tmp, mode)
-    os.replace(tmp, path)
 
 
 class Session:
@@ -160,9 +150,7 @@ class Session:
         path = self.path(rel)
         os.makedirs(os.path.dirname(path), exist_ok=True)
         if not os.path.exists(path):
-            tmp = f"{path}.tmp.npz"
-            np.savez(tmp, **arrays)
-            os.replace(tmp, path)
+            atomic_write(path, lambda fh: np.savez(fh, **arrays), binary=True)
         return path
 
     def write_json(self, rel: str, obj: Any, mode: int | None = None) -> None:
