@@ -13,25 +13,19 @@ from collections.abc import Callable
 import gymnasium
 import mujoco
 
-__all__ = ["ASSETS", "EDITS", "asset_path", "build_model", "edited_spec"]
+from envs.registry import task_spec
+
+__all__ = ["EDITS", "asset_path", "build_model", "edited_spec"]
 
 ASSET_DIR = os.path.join(os.path.dirname(gymnasium.__file__), "envs", "mujoco", "assets")
 
-# task id → gymnasium asset file (walker2d.xml, not walker2d_v5.xml: tasks.md §3)
-ASSETS: dict[str, str] = {
-    "MO-Ant-v2": "ant.xml",
-    "MO-HalfCheetah-v2": "half_cheetah.xml",
-    "MO-Hopper-v2": "hopper.xml",
-    "MO-Hopper-v3": "hopper.xml",
-    "MO-Humanoid-v2": "humanoid.xml",
-    "MO-Swimmer-v2": "swimmer.xml",
-    "MO-Walker2d-v2": "walker2d.xml",
-}
-
-
 def asset_path(task_id: str) -> str:
-    """Absolute path of the gymnasium XML asset a task starts from."""
-    return os.path.join(ASSET_DIR, ASSETS[task_id])
+    """Absolute path of the gymnasium XML asset a task starts from (its spec's ``asset``;
+    walker2d.xml, not walker2d_v5.xml: tasks.md §3)."""
+    asset = task_spec(task_id).asset
+    if asset is None:
+        raise ValueError(f"{task_id} has no MuJoCo asset (kind {task_spec(task_id).kind!r})")
+    return os.path.join(ASSET_DIR, asset)
 
 
 def _set_gear(actuator: mujoco.MjsActuator, gear: float) -> None:

@@ -79,14 +79,9 @@ def protocol_summary(protocol: str) -> str:
 
 
 def setting_of(task_id: str) -> str:
-    """Table 4's column of a task: ``"mujoco2"``, ``"mujoco3"``, ``"mmsd"``, or ours for the Go2,
-    ``"go2"`` and ``"go2_5obj"``."""
-    spec = envs.task_spec(task_id)
-    if spec.kind == "mmsd":
-        return "mmsd"
-    if spec.kind == "go2":
-        return "go2" if spec.n_obj == 2 else "go2_5obj"
-    return f"mujoco{spec.n_obj}"
+    """Table 4's column of a task (:attr:`envs.TaskSpec.setting`): ``"mujoco2"``,
+    ``"mujoco3"``, ``"mmsd"``, or ours for the Go2, ``"go2"`` and ``"go2_5obj"``."""
+    return envs.task_spec(task_id).setting
 
 
 @dataclass(frozen=True)

@@ -41,10 +41,7 @@ def objective_units(task_id: str) -> list[str]:
     README's Environments table (speeds summed in m/s per control step)."""
     import envs
 
-    spec = envs.task_spec(task_id)
-    if spec.kind == "mmsd":
-        return ["(return, 0 to 1)"] * spec.n_obj
-    return ["(Σ m/s)" if "speed" in n else "(Σ reward)" for n in spec.objective_names]
+    return list(envs.task_spec(task_id).objective_units)
 
 
 def axis_labels(names: list[str], units: list[str]) -> list[str]:

@@ -54,7 +54,7 @@ def render_rollout(task_id: str, snapshot: Any, path: str | os.PathLike, obs_cli
     if meta.get("condition_dim", 0):
         return {"video": None, "note": "no video: conditioned policies are not rendered",
                 "returns": None}
-    if spec.kind not in ("mujoco", "go2"):
+    if not spec.mujoco_physics:
         return {"video": None, "note": f"no video: {task_id} is not a physical simulation",
                 "returns": None}
     path = os.fspath(path)
