@@ -28,7 +28,8 @@ from envs.mujoco_models import build_model
 from envs.registry import TaskSpec, UnknownTaskError, task_spec
 from envs.validation import check_actions, check_num_envs
 
-__all__ = ["BatchStep", "EpisodeStats", "BatchedEnv", "BatchedMujocoEnv", "default_threads"]
+__all__ = ["BatchStep", "EpisodeStats", "BatchedEnv", "BatchedMujocoEnv", "BatchPickling",
+           "default_threads"]
 
 
 _MAX_STATE = 1e10  # MuJoCo's mjMAXVAL: larger state values count as diverged
@@ -197,7 +198,45 @@ class BatchedEnv(ABC):
         """Release resources (threads); the env cannot be stepped afterwards."""
 
 
-class BatchedMujocoEnv(BatchedEnv):
+# mjSTATE_INTEGRATION's parts (MuJoCo's mjtState docs), as mujoco.batch fields: each simulation of
+# a Batch is its mjSTATE_INTEGRATION row, so these fields are the whole state of the batch
+_INTEGRATION_FIELDS = ("time", "qpos", "qvel", "act", "history", "qacc_warmstart",
+                       "plugin_state", "ctrl", "qfrc_applied", "xfrc_applied", "eq_active",
+                       "mocap_pos", "mocap_quat", "userdata", "plastic")
+
+
+class BatchPickling:
+    """Pickling for an env that runs its copies on a ``mujoco.batch.Batch`` (a checkpoint).
+
+    The batch itself cannot be pickled: :meth:`__getstate__` keeps every other attribute and
+    the batch's integration state (:data:`_INTEGRATION_FIELDS`, warm starts included), and
+    :meth:`__setstate__` rebuilds the batch with the subclass's :meth:`_bind_batch` and writes the
+    state back, so the restored env continues bit for bit. The attributes :meth:`_bind_batch`
+    sets (the batch and its live views) are not pickled. Derived fields (positions of bodies,
+    sensors, forces) are recomputed by the next step, as after any write to the state.
+    """
+
+    batch: mujoco.batch.Batch
+    _BOUND: tuple[str, ...] = ("batch",)  # attributes _bind_batch sets
+
+    def _bind_batch(self) -> None:
+        raise NotImplementedError
+
+    def __getstate__(self) -> dict:
+        state = {k: v for k, v in self.__dict__.items() if k not in self._BOUND}
+        state["_batch_rows"] = {f: np.array(self.batch.bind(f)) for f in _INTEGRATION_FIELDS}
+        return state
+
+    def __setstate__(self, state: dict) -> None:
+        state = dict(state)
+        rows = state.pop("_batch_rows")
+        self.__dict__.update(state)
+        self._bind_batch()
+        for name, value in rows.items():
+            self.batch.bind(name)[...] = value
+
+
+class BatchedMujocoEnv(BatchPickling, BatchedEnv):
     """B copies of a PGMORL MuJoCo task on ``mujoco.batch.Batch``.
 
     Args:
@@ -222,14 +261,19 @@ class BatchedMujocoEnv(BatchedEnv):
         self.action_high = self.kernel.action_high.copy()
         nthread = default_threads() if nthread is None else check_num_envs(nthread)
         self.nthread = min(nthread, self.num_envs)
-        self.batch = mujoco.batch.Batch(self.model, self.num_envs, nthread=self.nthread)
-        self._ctrl = self.batch.bind("ctrl")
-        self._sim = {name: self.batch.bind(name) for name in ("qpos", "qvel", *self.kernel.derived)}
-        self._warnings = self.batch.warning  # live (B, nwarning, 2) counters
+        self._bind_batch()
         lo, hi = min(divergence_warnings), max(divergence_warnings) + 1
         assert list(range(lo, hi)) == sorted(divergence_warnings)
         self._divergence = slice(lo, hi)  # contiguous: a view, no fancy indexing per step
         self._position = self.kernel.position(self._sim).copy()  # speed reference, (B, k)
+
+    _BOUND = ("batch", "_ctrl", "_sim", "_warnings")
+
+    def _bind_batch(self) -> None:
+        self.batch = mujoco.batch.Batch(self.model, self.num_envs, nthread=self.nthread)
+        self._ctrl = self.batch.bind("ctrl")
+        self._sim = {name: self.batch.bind(name) for name in ("qpos", "qvel", *self.kernel.derived)}
+        self._warnings = self.batch.warning  # live (B, nwarning, 2) counters
 
     def _divergence_counts(self) -> np.ndarray:
         return self._warnings[:, self._divergence, 1].sum(axis=1)

@@ -23,7 +23,7 @@ import mujoco
 import mujoco.batch
 import numpy as np
 
-from envs.batched import BatchedEnv, default_threads
+from envs.batched import BatchedEnv, BatchPickling, default_threads
 from envs.go2 import (
     ACT_DIM,
     ACTION_SCALE,
@@ -59,7 +59,7 @@ MEASURES: dict[str, str] = {
 GO2_REWARDS = ("objectives", "basic", "complex")
 
 
-class BatchedGo2Env(BatchedEnv):
+class BatchedGo2Env(BatchPickling, BatchedEnv):
     """B copies of ``Go2-v0`` or ``Go2-5obj-v0``.
 
     Args:
@@ -107,13 +107,7 @@ class BatchedGo2Env(BatchedEnv):
         self.action_high = np.full(ACT_DIM, CLIP)
         nthread = default_threads() if nthread is None else check_num_envs(nthread)
         self.nthread = min(nthread, self.num_envs)
-        self.batch = mujoco.batch.Batch(self.model, self.num_envs, nthread=self.nthread)
-        self._ctrl = self.batch.bind("ctrl")
-        self._qpos = self.batch.bind("qpos")
-        self._qvel = self.batch.bind("qvel")
-        self._force = self.batch.bind("actuator_force")
-        self._sensor = self.batch.bind("sensordata")
-        self._warnings = self.batch.warning
+        self._bind_batch()
         lo, hi = min(divergence_warnings), max(divergence_warnings) + 1
         assert list(range(lo, hi)) == sorted(divergence_warnings)
         self._divergence = slice(lo, hi)  # contiguous: a view, no fancy indexing per step
@@ -121,6 +115,17 @@ class BatchedGo2Env(BatchedEnv):
         self.measures: dict[str, np.ndarray] = {k: np.zeros(self.num_envs) for k in MEASURES}
 
     # --- helpers ----------------------------------------------------------------------------
+    _BOUND = ("batch", "_ctrl", "_qpos", "_qvel", "_force", "_sensor", "_warnings")
+
+    def _bind_batch(self) -> None:
+        self.batch = mujoco.batch.Batch(self.model, self.num_envs, nthread=self.nthread)
+        self._ctrl = self.batch.bind("ctrl")
+        self._qpos = self.batch.bind("qpos")
+        self._qvel = self.batch.bind("qvel")
+        self._force = self.batch.bind("actuator_force")
+        self._sensor = self.batch.bind("sensordata")
+        self._warnings = self.batch.warning
+
     def _divergence_counts(self) -> np.ndarray:
         return self._warnings[:, self._divergence, 1].sum(axis=1)
 

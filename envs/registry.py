@@ -93,6 +93,14 @@ class TaskSpec:
             raise ValueError(f"{self.task_id}: pgmorl_schedule must be (warm-up, generation, "
                              f"total) iterations with 0 < warm-up < total, got {sched!r}")
 
+    def __getstate__(self) -> dict[str, Any]:  # a mapping proxy does not pickle
+        return {**self.__dict__, "moppo_defaults": dict(self.moppo_defaults)}
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        for key, value in state.items():
+            object.__setattr__(self, key, value)
+        self.__post_init__()
+
     @property
     def mujoco_physics(self) -> bool:
         """Whether the task runs MuJoCo physics (it takes an ``nthread`` option and renders)."""

@@ -45,3 +45,12 @@ def test_a_new_task_falls_back_and_bad_facts_are_refused():
         dataclasses.replace(base, seeding_share=0.0)
     with pytest.raises(TypeError):
         base.moppo_defaults["num_envs"] = 1  # read-only
+
+
+def test_a_spec_pickles_with_its_facts():
+    import pickle
+    spec = envs.task_spec("MO-Humanoid-v2")
+    back = pickle.loads(pickle.dumps(spec))
+    assert back == spec and dict(back.moppo_defaults) == dict(spec.moppo_defaults)
+    with pytest.raises(TypeError):
+        back.moppo_defaults["gamma"] = 0.5

@@ -1,0 +1,53 @@
+"""A batched env pickled mid-episode (a checkpoint) continues bit for bit."""
+
+from __future__ import annotations
+
+import pickle
+
+import numpy as np
+import pytest
+
+import envs
+
+
+def _actions(env, n: int, seed: int) -> np.ndarray:
+    rng = np.random.default_rng(seed)
+    low = np.where(np.isfinite(env.action_low), env.action_low, -1.0)
+    high = np.where(np.isfinite(env.action_high), env.action_high, 1.0)
+    return rng.uniform(low, high, size=(n, env.num_envs, env.act_dim))
+
+
+def _run(env, actions) -> list[np.ndarray]:
+    out = []
+    for a in actions:
+        step = env.step(a)
+        out += [step.obs, step.objectives, step.terminated, step.truncated,
+                step.episodes.lengths, step.episodes.returns]
+    return out
+
+
+@pytest.mark.parametrize("task", ["MO-Hopper-v2", "MO-Humanoid-v2", "MMSD-v1", "MMSD-ref-v1",
+                                  "Go2-v0"])
+def test_a_pickled_env_continues_as_the_original(task):
+    options = {"nthread": 2} if envs.task_spec(task).mujoco_physics else {}
+    env = envs.make_batched(task, 3, seed=5, **options)
+    env.reset()
+    acts = _actions(env, 80, 1)
+    _run(env, acts[:30])  # mid-episode for some copies, past an auto-reset for others
+    copy = pickle.loads(pickle.dumps(env))
+    expected, got = _run(env, acts[30:]), _run(copy, acts[30:])
+    assert len(expected) == len(got)
+    for a, b in zip(expected, got, strict=True):
+        np.testing.assert_array_equal(a, b)
+    # the restored copy is independent of the original
+    assert copy.batch is not env.batch if hasattr(env, "batch") else True
+
+
+def test_the_restored_batch_keeps_solver_warm_starts():
+    env = envs.make_batched("MO-Hopper-v2", 2, seed=0, nthread=1)
+    env.reset()
+    _run(env, _actions(env, 5, 0))
+    copy = pickle.loads(pickle.dumps(env))
+    np.testing.assert_array_equal(copy.batch.bind("qacc_warmstart"),
+                                  env.batch.bind("qacc_warmstart"))
+    assert np.abs(env.batch.bind("qacc_warmstart")).sum() > 0  # the check is not vacuous
