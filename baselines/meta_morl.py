@@ -26,7 +26,11 @@ which are policies trained in parallel, ``budget.total(1)`` for the one fine-tun
 Meta-training runs whole meta-steps (K × ``inner_iterations`` × batch steps) within its share;
 fine-tuning gets whole iterations within what its policy's budget has left after meta-training's
 spend counted against it (per task under the paper protocol, in total under equal-compute), so
-the rounding remainder of meta-training goes to fine-tuning, as it always did.
+the rounding remainder of meta-training goes to fine-tuning, as it always did. Each phase needs at
+least one of its units (the suite's "smaller than one rollout" error otherwise).
+
+Every meta-step loads θ into each slot with MOPPO's ``load_slot_state`` (parameters and
+normalisers, fresh Adam state) and reads the adapted slots back with its ``slot_state``.
 
 Simplified: Reptile rather than second-order MAML; the normalisers' statistics are averaged
 rather than meta-learned; the inner learner is MOPPO with its own hyperparameters.
@@ -38,13 +42,13 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
-from tqdm import tqdm
 
 import envs
 from pbmorl.core.decision import a_priori_weights
 from pbmorl.core.interface import AlgorithmBase, Budget, RunResult
 from pbmorl.core.moppo import MOPPO, MOPPOConfig, WithMOPPO
-from pbmorl.core.recording import STOPS, RunRecorder, slot_snapshots
+from pbmorl.core.recording import RunRecorder, slot_snapshots
+from pbmorl.core.run import iterations_for, progress_bar, stops_keep_partial, train_recorded
 from pbmorl.core.weights import das_dennis
 
 __all__ = ["METAMORL", "METAMORLConfig"]
@@ -65,32 +69,22 @@ class METAMORLConfig(WithMOPPO):
     env_options: dict[str, Any] = field(default_factory=dict)
 
 
-# the parts of a slot's snapshot that make up θ (parameters and normaliser statistics)
-_META_KEYS = ("policy/", "obs_rms/", "ret_rms/")
-
-
-def _slot_state(trainer: MOPPO, k: int) -> dict[str, np.ndarray]:
-    """Slot k's parameters and normaliser statistics (float64), from its snapshot."""
-    return {key: np.asarray(value, dtype=np.float64)
-            for key, value in trainer.snapshot(k).items() if key.startswith(_META_KEYS)}
-
-
 def _initial_state(trainer: MOPPO) -> dict[str, np.ndarray]:
     """θ before the first meta-step: one network, slot 0's fresh initialisation and normalisers."""
-    return _slot_state(trainer, 0)
+    return trainer.slot_state(0)
 
 
 def _meta_state(trainer: MOPPO) -> dict[str, np.ndarray]:
     """The slots' mean parameters and normaliser statistics (Reptile's mean_k θ_k)."""
-    states = [_slot_state(trainer, k) for k in range(trainer.K)]
+    states = [trainer.slot_state(k) for k in range(trainer.K)]
     return {key: np.mean([s[key] for s in states], axis=0) for key in states[0]}
 
 
-def _broadcast(trainer: MOPPO, state: dict[str, np.ndarray], fresh: dict[str, Any]) -> None:
-    """Every slot takes the meta-state, fresh Adam state and new episodes (``fresh``: a snapshot
-    taken before any update, which supplies the zero Adam state; the caller sets the weights)."""
+def _broadcast(trainer: MOPPO, state: dict[str, np.ndarray]) -> None:
+    """Every slot takes the meta-state with fresh Adam state and new episodes (the caller sets
+    the weights)."""
     for k in range(trainer.K):
-        trainer.restore(k, {**fresh, **state})
+        trainer.load_slot_state(k, state)
 
 
 class METAMORL(AlgorithmBase):
@@ -108,29 +102,31 @@ class METAMORL(AlgorithmBase):
             return int(config["meta_tasks"])
         return super().parallel_policies(n_obj, config)
 
+    def _phases(self, task_id: str, budget: Budget, cfg: METAMORLConfig, K: int,
+                batch: int) -> tuple[int, int]:
+        """(meta-steps, fine-tuning iterations) the budget pays for (the module docstring: how
+        META-MORL is charged under each protocol)."""
+        meta_total, fine_total = budget.total(K), budget.total(1)
+        per_meta_step = K * cfg.inner_iterations * batch
+        meta_steps = iterations_for(self.name, task_id, int(cfg.meta_share * meta_total),
+                                    per_meta_step, f"one meta-step of the {K} meta-tasks")
+        # meta-training's spend counted against the fine-tuned policy's budget: per task under
+        # the paper protocol (total(1)/total(K) = 1/K), in total under equal-compute (1)
+        charged = meta_steps * per_meta_step * fine_total // meta_total
+        fine_iters = iterations_for(self.name, task_id, fine_total, batch,
+                                    "one fine-tuning iteration", spent=charged)
+        return meta_steps, fine_iters
+
     def run(self, task_id: str, budget: Budget, seed: int, decision_maker: Any = None,
             config: METAMORLConfig | dict | None = None, progress: bool = True) -> RunResult:
         cfg = METAMORLConfig.coerce(config)
         if not 0.0 < cfg.meta_share < 1.0:
             raise ValueError(f"meta_share must be in (0, 1), got {cfg.meta_share}")
-        spec = envs.task_spec(task_id)
-        m = spec.n_obj
+        m = envs.task_spec(task_id).n_obj
         w_dm = a_priori_weights(decision_maker, m, cfg.weight_floor)
         K = cfg.meta_tasks or len(das_dennis(m, 5))
         moppo_cfg = cfg.moppo.resolve(task_id)
-        # the module docstring: how META-MORL is charged under each protocol
-        meta_total, fine_total = budget.total(K), budget.total(1)
-        per_meta_step = K * cfg.inner_iterations * moppo_cfg.batch_size
-        meta_steps = int(cfg.meta_share * meta_total) // per_meta_step
-        # meta-training's spend counted against the fine-tuned policy's budget: per task under
-        # the paper protocol (total(1)/total(K) = 1/K), in total under equal-compute (1)
-        charged = meta_steps * per_meta_step * fine_total // meta_total
-        fine_iters = (fine_total - charged) // moppo_cfg.batch_size
-        if meta_steps < 1 or fine_iters < 1:
-            raise ValueError(f"META-MORL on {task_id}: budget {fine_total} per policy "
-                             f"({meta_total} for the {K} meta-tasks) gives {meta_steps} "
-                             f"meta-steps of {per_meta_step} steps and {fine_iters} fine-tuning "
-                             "iterations; both must be >= 1")
+        meta_steps, fine_iters = self._phases(task_id, budget, cfg, K, moppo_cfg.batch_size)
         rng = np.random.default_rng(np.random.SeedSequence([seed, 17]))
         meta = MOPPO(task_id, rng.dirichlet(np.ones(m), size=K), moppo_cfg, seed=seed,
                      total_iterations=meta_steps * cfg.inner_iterations,
@@ -139,44 +135,28 @@ class METAMORL(AlgorithmBase):
         keep = slot_snapshots(meta, cfg.env_options)  # the EP's policies (then the fine-tuned)
         rec.extra.update({"meta_steps": meta_steps, "fine_tuning_iterations": fine_iters,
                           "weights": w_dm.tolist()})
-        fresh = meta.snapshot(0)  # before any update: zero Adam state
         state = _initial_state(meta)
         it = 0
-        bar = tqdm(total=meta_steps * cfg.inner_iterations + fine_iters, disable=not progress,
-                   unit="it", desc=f"META-MORL {task_id} seed {seed}")
-        try:
+        bar = progress_bar(meta_steps * cfg.inner_iterations + fine_iters,
+                           f"META-MORL {task_id} seed {seed}", progress)
+        with stops_keep_partial(rec, bar):
             for t in range(meta_steps):
-                _broadcast(meta, state, fresh)
+                _broadcast(meta, state)
                 for k, w in enumerate(rng.dirichlet(np.ones(m), size=K)):
                     meta.set_weight(k, w)
-                for _ in range(cfg.inner_iterations):
-                    step = meta.step()
-                    rec.train_env_steps += step.train_env_steps
-                    rec.record(step.objectives, step.weights, it, step.eval_env_steps,
-                               measures=step.measures, snapshot=keep)
-                    it += 1
-                    bar.update(1)
+                train_recorded(meta, rec, cfg.inner_iterations, first=it, bar=bar, snapshot=keep)
+                it += cfg.inner_iterations
                 adapted = _meta_state(meta)
                 eps = cfg.outer_step * (1.0 - t / meta_steps)
                 state = {key: state[key] + eps * (adapted[key] - state[key]) for key in state}
             fine = MOPPO(task_id, w_dm[None], moppo_cfg, seed=seed + 1,
                          total_iterations=fine_iters, env_options=cfg.env_options)
-            fine.restore(0, {**fresh, **state})  # θ with fresh Adam state
+            fine.load_slot_state(0, state)  # θ with fresh Adam state
             fine.set_weight(0, w_dm)
             keep = slot_snapshots(fine, cfg.env_options)
             before, eval_steps = fine.evaluate()
             rec.eval_env_steps += eval_steps
             rec.extra["meta_policy_objectives"] = before[0].tolist()
-            for _ in range(fine_iters):
-                step = fine.step()
-                rec.train_env_steps += step.train_env_steps
-                rec.record(step.objectives, step.weights, it, step.eval_env_steps,
-                           measures=step.measures, snapshot=keep)
-                it += 1
-                bar.update(1)
+            step = train_recorded(fine, rec, fine_iters, first=it, bar=bar, snapshot=keep)
             rec.extra["adapted_policy_objectives"] = step.objectives[0].tolist()
-        except STOPS as err:  # a clean stop keeps everything recorded so far
-            raise rec.stopped(err) from err
-        finally:
-            bar.close()
         return rec.result()

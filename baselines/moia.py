@@ -30,7 +30,6 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
-from tqdm import tqdm
 
 import envs
 from pbmorl.core.archive import nondominated_mask
@@ -38,6 +37,7 @@ from pbmorl.core.interface import AlgorithmBase, Budget, EvaluatedPoint, RunResu
 from pbmorl.core.metrics import hypervolume
 from pbmorl.core.moppo import config_from_dict
 from pbmorl.core.recording import RunRecorder
+from pbmorl.core.run import iterations_for, progress_bar, stops_keep_partial
 from pbmorl.core.weights import das_dennis
 
 __all__ = ["MOIA", "MOIAConfig", "crowding_distance", "sbx", "polynomial_mutation"]
@@ -141,46 +141,31 @@ class MOIA(AlgorithmBase):
             config: MOIAConfig | dict | None = None, progress: bool = True) -> RunResult:
         cfg = config if isinstance(config, MOIAConfig) else config_from_dict(MOIAConfig, config)
         spec = envs.task_spec(task_id)
-        if spec.kind != "mmsd":
+        if not self.applies_to(spec.kind):
             raise ValueError(f"MOIA searches open-loop MMSD schedules; {task_id} is not MMSD")
         evaluate = _ScheduleEvaluator(task_id, cfg.env_options)
         T = int(cfg.env_options.get("horizon", spec.horizon))
-        genes = 3 * T
-        p_m = cfg.p_m if cfg.p_m is not None else 1.0 / genes
-        total = budget.total(len(das_dennis(spec.n_obj, 5)))  # the module docstring's K
-        if total < (cfg.n_archive + cfg.n_clones) * T:
-            raise ValueError(f"MOIA: budget {total} env steps is below one initialisation and "
-                             f"one generation ({(cfg.n_archive + cfg.n_clones) * T} steps)")
+        p_m = cfg.p_m if cfg.p_m is not None else 1.0 / (3 * T)
+        generations = iterations_for(
+            self.name, task_id, budget.total(len(das_dennis(spec.n_obj, 5))),  # docstring's K
+            cfg.n_clones * T, f"one generation of {cfg.n_clones} clones",
+            spent=cfg.n_archive * T)
         rng = np.random.default_rng(seed)
         # D is the output as it stands, negative components included
         rec = RunRecorder(self.name, task_id, seed, budget, cfg, spec.n_obj)
-        X = rng.uniform(-1.0, 1.0, size=(cfg.n_archive, genes))
+        X = rng.uniform(-1.0, 1.0, size=(cfg.n_archive, 3 * T))
         F, used = evaluate(X)
         rec.train_env_steps += used
         keep = nondominated_mask(F)
         X, F = _truncate(X[keep], F[keep], cfg.n_archive)
         hv_history = []
-        generations = (total - rec.train_env_steps) // (cfg.n_clones * T)
-        for _ in tqdm(range(generations), desc=f"MOIA {task_id} seed {seed}",
-                        disable=not progress, unit="gen"):
-            d = _finite_boundary(crowding_distance(F))
-            active = np.argsort(-d, kind="stable")[:cfg.n_active]
-            share = d[active] / d[active].sum() if d[active].sum() > 0 else np.ones(len(active))
-            counts = np.maximum(1, np.floor(share / share.sum() * cfg.n_clones)).astype(int)
-            while counts.sum() > cfg.n_clones:
-                counts[np.argmax(counts)] -= 1
-            while counts.sum() < cfg.n_clones:
-                counts[np.argmax(share - counts / cfg.n_clones)] += 1
-            parents = X[np.repeat(active, counts)]
-            mates = X[rng.choice(active, size=len(parents))]
-            clones = sbx(parents, mates, cfg.eta_c, cfg.p_c, -1.0, 1.0, rng)
-            clones = polynomial_mutation(clones, cfg.eta_m, p_m, -1.0, 1.0, rng)
-            Fc, used = evaluate(clones)
-            rec.train_env_steps += used
-            allX, allF = np.concatenate([X, clones]), np.concatenate([F, Fc])
-            keep = nondominated_mask(allF)
-            X, F = _truncate(allX[keep], allF[keep], cfg.n_archive)
-            hv_history.append(hypervolume(F))
+        bar = progress_bar(generations, f"{self.name} {task_id} seed {seed}", progress, "gen")
+        with stops_keep_partial(rec, bar):
+            for _ in range(generations):
+                X, F, used = self._generation(X, F, evaluate, cfg, p_m, rng)
+                rec.train_env_steps += used
+                hv_history.append(hypervolume(F))
+                bar.update()
         rec.archive.offer(F, np.zeros_like(F))  # no weights: recorded as zeros
         rec.points = [EvaluatedPoint(tuple(map(float, f)), (0.0,) * spec.n_obj,
                                      rec.train_env_steps, int(generations), i)
@@ -188,3 +173,27 @@ class MOIA(AlgorithmBase):
         rec.extra.update({"hypervolume_per_generation": hv_history,
                           "generations": int(generations), "schedules": X.tolist()})
         return rec.result()
+
+    @staticmethod
+    def _generation(X: np.ndarray, F: np.ndarray, evaluate: _ScheduleEvaluator, cfg: MOIAConfig,
+                    p_m: float, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray, int]:
+        """One generation (module docstring): clone the active members in proportion to their
+        crowding distance, recombine and hypermutate, and keep the truncated non-dominated set
+        of archive ∪ clones. Returns the new archive (genomes, objectives) and the env steps."""
+        d = _finite_boundary(crowding_distance(F))
+        active = np.argsort(-d, kind="stable")[:cfg.n_active]
+        share = d[active] / d[active].sum() if d[active].sum() > 0 else np.ones(len(active))
+        counts = np.maximum(1, np.floor(share / share.sum() * cfg.n_clones)).astype(int)
+        while counts.sum() > cfg.n_clones:
+            counts[np.argmax(counts)] -= 1
+        while counts.sum() < cfg.n_clones:
+            counts[np.argmax(share - counts / cfg.n_clones)] += 1
+        parents = X[np.repeat(active, counts)]
+        mates = X[rng.choice(active, size=len(parents))]
+        clones = sbx(parents, mates, cfg.eta_c, cfg.p_c, -1.0, 1.0, rng)
+        clones = polynomial_mutation(clones, cfg.eta_m, p_m, -1.0, 1.0, rng)
+        Fc, used = evaluate(clones)
+        allX, allF = np.concatenate([X, clones]), np.concatenate([F, Fc])
+        keep = nondominated_mask(allF)
+        X, F = _truncate(allX[keep], allF[keep], cfg.n_archive)
+        return X, F, used

@@ -28,17 +28,15 @@ import numpy as np
 import torch
 from scipy.optimize import minimize_scalar
 from scipy.special import logsumexp
-from tqdm import tqdm
 
 import envs
 from pbmorl.core.decision import a_priori_weights
 from pbmorl.core.interface import AlgorithmBase, Budget, RunResult
-from pbmorl.core.moppo import MOPPO, MOPPOConfig, WithMOPPO
-from pbmorl.core.moppo.optim import clip_grad_norm_per_slot
-from pbmorl.core.moppo.update import NonFiniteLossError, UpdateStats
-from pbmorl.core.recording import STOPS, RunRecorder, slot_snapshots
+from pbmorl.core.moppo import MOPPO, MOPPOConfig, Rollout, UpdateStats, WithMOPPO
+from pbmorl.core.recording import RunRecorder, slot_snapshots
+from pbmorl.core.run import iterations_for, progress_bar, stops_keep_partial, train_recorded
 
-__all__ = ["MOMPO", "MOMPOConfig", "temperature", "improved_weights"]
+__all__ = ["MOMPO", "MOMPOConfig", "MOMPOTrainer", "temperature", "improved_weights"]
 
 
 def _dual(log_eta: float, a: np.ndarray, eps: float) -> float:
@@ -79,67 +77,67 @@ class MOMPOConfig(WithMOPPO):
     env_options: dict[str, Any] = field(default_factory=dict)
 
 
-class _MOMPORule:
-    """The update rule plugged into the MOPPO trainer (see ``MOPPO.update_rule``)."""
+class MOMPOTrainer(MOPPO):
+    """The MOPPO template with MOMPO-lite's policy improvement as its :meth:`update` (the module
+    docstring); one slot per preference.
 
-    def __init__(self, eps: np.ndarray, cfg: MOMPOConfig) -> None:
-        self.eps, self.cfg = eps, cfg
+    Args:
+        eps: (m,) the per-objective KL bounds ε_k. cfg: MOMPO's settings (the trust region).
+        *args, **kwargs: :class:`~pbmorl.core.moppo.MOPPO`'s.
+
+    Attributes:
+        kl_multiplier: the trust region's Lagrange multiplier (dual ascent, one per run).
+        history: per update, the temperatures η (K, m) and the multiplier after it.
+    """
+
+    def __init__(self, eps: np.ndarray, cfg: MOMPOConfig, *args: Any, **kwargs: Any) -> None:
+        super().__init__(*args, **kwargs)
+        self.eps, self.mompo = np.asarray(eps, dtype=np.float64), cfg
         self.kl_multiplier = 1.0
         self.history: list[dict[str, Any]] = []
 
-    def __call__(self, trainer: MOPPO, buf, adv: np.ndarray, ret: np.ndarray, per_slot):
-        cfg = trainer.cfg
-        K, m = trainer.K, trainer.spec.n_obj
-        A = per_slot(adv).double().numpy() * trainer.ret_norm.std[:, None, :]  # de-normalised
-        N = A.shape[1]
+    def _sample_weights(self, rollout: Rollout) -> tuple[np.ndarray, np.ndarray]:
+        """((K, N) Σ_k q_k over the slot's batch, (K, m) η) from the de-normalised advantages."""
+        A = self.to_slots(rollout.advantages).double().numpy() * self.reward_scale[:, None, :]
+        K, N, m = A.shape[0], A.shape[1], self.spec.n_obj
         sample_w = np.zeros((K, N))
         etas = np.zeros((K, m))
         for k in range(K):
             for j in range(m):
                 top, q, etas[k, j] = improved_weights(A[k, :, j], float(self.eps[j]))
                 sample_w[k, top] += q
-        obs, act = per_slot(buf.obs), per_slot(buf.actions)
-        old_lp, returns = per_slot(buf.log_probs), per_slot(ret)
-        weight = torch.as_tensor(sample_w * N / m, dtype=trainer.dtype)  # mean-normalised
-        mb = N // cfg.num_minibatches
-        params = list(trainer.policy.parameters())
+        return sample_w, etas
+
+    def update(self, rollout: Rollout) -> UpdateStats:
+        """Weighted maximum likelihood in the KL trust region, and the critic's squared error."""
+        cfg, m = self.cfg, self.spec.n_obj
+        sample_w, etas = self._sample_weights(rollout)
+        K, N = sample_w.shape
+        weight = torch.as_tensor(sample_w * N / m, dtype=self.dtype)  # mean-normalised
+        batch = self.transitions(rollout, weight)
         sums = np.zeros((3, K))
         steps = 0
-        lr = trainer.learning_rate()
+        lr = self.learning_rate()
         for _ in range(cfg.update_epochs):
-            perm = torch.argsort(torch.rand(K, N, generator=trainer.generator), dim=1)
             kl_epoch = np.zeros(K)
-            for start in range(0, N, mb):
-                idx = perm[:, start:start + mb]
-
-                def take(x: torch.Tensor, idx=idx) -> torch.Tensor:
-                    if x.dim() == 2:
-                        return torch.gather(x, 1, idx)
-                    return torch.gather(x, 1, idx[..., None].expand(-1, -1, x.shape[-1]))
-
-                lp = trainer.policy.log_prob(trainer.policy.mean(take(obs)), take(act))
-                log_ratio = lp - take(old_lp)
+            n_minibatches = 0
+            for mb in self.minibatches(batch):
+                lp = self.log_prob(mb.obs, mb.actions)
+                log_ratio = lp - mb.old_log_probs
                 kl = ((log_ratio.exp() - 1) - log_ratio).mean(dim=1)  # k3 estimate of KL(old‖new)
-                mle = -(take(weight) * lp).mean(dim=1)
-                v_loss = 0.5 * ((trainer.policy.value(take(obs)) - take(returns)) ** 2).mean(
-                    dim=(1, 2))
-                loss = mle + self.kl_multiplier * kl + cfg.vf_coef * v_loss
-                if not bool(torch.isfinite(loss).all()):
-                    raise NonFiniteLossError(torch.nonzero(~torch.isfinite(loss)).flatten()
-                                             .tolist())
-                trainer.optimizer.zero_grad()
-                loss.sum().backward()
-                clip_grad_norm_per_slot(params, cfg.max_grad_norm)
-                trainer.optimizer.step(lr)
+                mle = -(mb.advantages * lp).mean(dim=1)
+                v_loss = 0.5 * ((self.value(mb.obs) - mb.returns) ** 2).mean(dim=(1, 2))
+                self.gradient_step(mle + self.kl_multiplier * kl + cfg.vf_coef * v_loss, lr)
                 with torch.no_grad():
                     sums += np.stack([mle.double().numpy(), v_loss.double().numpy(),
                                       kl.double().numpy()])
                     kl_epoch += kl.double().numpy()
                 steps += 1
-            mean_kl = float(kl_epoch.mean() / (N // mb))
+                n_minibatches += 1
+            mean_kl = float(kl_epoch.mean() / n_minibatches)
             # dual ascent on the trust region's multiplier
-            self.kl_multiplier = max(0.0, self.kl_multiplier
-                                     + self.cfg.kl_multiplier_lr * (mean_kl - self.cfg.kl_bound))
+            self.kl_multiplier = max(0.0, self.kl_multiplier + self.mompo.kl_multiplier_lr
+                                     * (mean_kl - self.mompo.kl_bound))
         self.history.append({"eta": etas.tolist(), "kl_multiplier": self.kl_multiplier})
         zeros = np.zeros(K)
         return UpdateStats(sums[0] / steps, sums[1] / steps, zeros, sums[2] / steps, zeros)
@@ -155,31 +153,18 @@ class MOMPO(AlgorithmBase):
     def run(self, task_id: str, budget: Budget, seed: int, decision_maker: Any = None,
             config: MOMPOConfig | dict | None = None, progress: bool = True) -> RunResult:
         cfg = MOMPOConfig.coerce(config)
-        spec = envs.task_spec(task_id)
-        m = spec.n_obj
+        m = envs.task_spec(task_id).n_obj
         w = a_priori_weights(decision_maker, m, cfg.weight_floor)
         eps = cfg.eps_scale * m * w
         moppo_cfg = cfg.moppo.resolve(task_id)
-        total = budget.total(1)
-        iterations = total // moppo_cfg.batch_size
-        if iterations < 1:
-            raise ValueError(f"MOMPO on {task_id}: budget {total} is smaller than one rollout "
-                             f"({moppo_cfg.batch_size} steps)")
-        trainer = MOPPO(task_id, w[None], moppo_cfg, seed=seed, total_iterations=iterations,
-                        env_options=cfg.env_options)
-        rule = _MOMPORule(eps, cfg)
-        trainer.update_rule = rule
+        iterations = iterations_for(self.name, task_id, budget.total(1), moppo_cfg.batch_size)
+        trainer = MOMPOTrainer(eps, cfg, task_id, w[None], moppo_cfg, seed=seed,
+                               total_iterations=iterations, env_options=cfg.env_options)
         rec = RunRecorder(self.name, task_id, seed, budget, cfg, m)
         keep = slot_snapshots(trainer, cfg.env_options)  # the EP's policies
         rec.extra.update({"epsilon": eps.tolist(), "weights": w.tolist()})
-        try:
-            for it in tqdm(range(iterations), desc=f"MOMPO {task_id} seed {seed}",
-                           disable=not progress, unit="it"):
-                step = trainer.step()
-                rec.train_env_steps += step.train_env_steps
-                rec.record(step.objectives, step.weights, it, step.eval_env_steps,
-                           measures=step.measures, snapshot=keep)
-        except STOPS as err:  # a clean stop keeps everything recorded so far
-            raise rec.stopped(err) from err
-        rec.extra["updates"] = rule.history
+        bar = progress_bar(iterations, f"MOMPO {task_id} seed {seed}", progress)
+        with stops_keep_partial(rec, bar):
+            train_recorded(trainer, rec, iterations, bar=bar, snapshot=keep)
+        rec.extra["updates"] = trainer.history
         return rec.result()

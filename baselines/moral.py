@@ -43,13 +43,13 @@ from typing import Any
 
 import numpy as np
 from scipy.special import log_expit
-from tqdm import tqdm
 
 import envs
 from pbmorl.core.decision import Answer, ask
 from pbmorl.core.interface import AlgorithmBase, Budget, RunResult
 from pbmorl.core.moppo import MOPPO, MOPPOConfig, WithMOPPO
-from pbmorl.core.recording import STOPS, RunRecorder, slot_snapshots
+from pbmorl.core.recording import RunRecorder, slot_snapshots
+from pbmorl.core.run import iterations_for, progress_bar, record_step, stops_keep_partial
 
 __all__ = ["MORAL", "MORALConfig", "BradleyTerryPosterior"]
 
@@ -147,10 +147,7 @@ class MORAL(AlgorithmBase):
         m = spec.n_obj
         moppo_cfg = cfg.moppo.resolve(task_id)
         total = budget.total(1)
-        iterations = total // moppo_cfg.batch_size
-        if iterations < 1:
-            raise ValueError(f"MORAL on {task_id}: budget {total} is smaller than one rollout "
-                             f"({moppo_cfg.batch_size} steps)")
+        iterations = iterations_for(self.name, task_id, total, moppo_cfg.batch_size)
         posterior = BradleyTerryPosterior(m, cfg.n_samples, cfg.warmup, cfg.proposal_var, seed)
         trainer = MOPPO(task_id, posterior.mean_weight()[None], moppo_cfg, seed=seed,
                         total_iterations=iterations, env_options=cfg.env_options)
@@ -159,18 +156,15 @@ class MORAL(AlgorithmBase):
         schedule = [k * total // (cfg.n_queries + 2) for k in range(1, cfg.n_queries + 1)]
         rng = np.random.default_rng(np.random.SeedSequence([seed, 11]))
         rec.extra["weights"] = []
-        try:
-            for it in tqdm(range(iterations), desc=f"MORAL {task_id} seed {seed}",
-                           disable=not progress, unit="it"):
-                seen = int(trainer.collector.episode_counts[0])
-                step = trainer.step()
-                rec.train_env_steps += step.train_env_steps
-                rec.record(step.objectives, step.weights, it, step.eval_env_steps,
-                           measures=step.measures, snapshot=keep)
-                episodes = list(trainer.collector.episode_returns[0])
-                new = trainer.collector.returns_since(0, seen)
+        bar = progress_bar(iterations, f"MORAL {task_id} seed {seed}", progress)
+        with stops_keep_partial(rec, bar):
+            for it in range(iterations):
+                seen = trainer.episode_count(0)
+                record_step(rec, trainer.step(), it, snapshot=keep)
+                bar.update()
+                new = trainer.returns_since(0, seen)
                 # candidates: this rollout's episodes, or the latest ones if it ended fewer than 2
-                pool = new if len(new) >= 2 else episodes
+                pool = new if len(new) >= 2 else trainer.recent_returns(0)
                 recent = np.array(pool[-cfg.recent_episodes:]).reshape(-1, m)
                 while schedule and schedule[0] <= rec.train_env_steps and len(recent) >= 2:
                     schedule.pop(0)
@@ -182,8 +176,6 @@ class MORAL(AlgorithmBase):
                     if answer != Answer.INDIFFERENT:
                         trainer.set_weight(0, posterior.mean_weight())
                 rec.extra["weights"].append(trainer.weights[0].tolist())
-        except STOPS as err:  # a clean stop keeps everything recorded so far
-            raise rec.stopped(err) from err
         return rec.result()
 
     @staticmethod

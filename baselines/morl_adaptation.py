@@ -27,24 +27,24 @@ given directly rather than inferred from scalar returns by REINFORCE (the refere
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
-from tqdm import tqdm
 
 import envs
 from pbmorl.core.decision import a_priori_weights
 from pbmorl.core.interface import AlgorithmBase, Budget, RunResult
-from pbmorl.core.moppo import MOPPO, MOPPOConfig, WithMOPPO
+from pbmorl.core.moppo import MOPPO, MOPPOConfig, Rollout, UpdateStats, WithMOPPO
 from pbmorl.core.moppo.gae import gae
-from pbmorl.core.moppo.policy import Conditioned
 from pbmorl.core.moppo.rollout import RolloutBuffer
-from pbmorl.core.moppo.update import UpdateStats, ppo_update
-from pbmorl.core.recording import STOPS, RunRecorder, slot_snapshots
+from pbmorl.core.moppo.update import ENVELOPE_WEIGHT
+from pbmorl.core.recording import RunRecorder, slot_snapshots
+from pbmorl.core.run import iterations_for, progress_bar, record_step, stops_keep_partial
 from pbmorl.core.weights import das_dennis
 
-__all__ = ["MORLAdaptation", "MORLAdaptationConfig", "envelope_values", "envelope_targets"]
+__all__ = ["MORLAdaptation", "MORLAdaptationConfig", "EnvelopeTrainer", "envelope_values",
+           "envelope_targets"]
 
 
 @dataclass(frozen=True)
@@ -89,10 +89,10 @@ def envelope_targets(trainer: MOPPO, buf: RolloutBuffer, candidates: np.ndarray
     """
     assert buf.next_obs is not None, "the collector must keep next observations"
     T, K, n, d = buf.next_obs.shape
-    w_hat = trainer.conditions * trainer.ret_norm.std[:, None, :]
+    w_hat = trainer.conditions * trainer.reward_scale[:, None, :]
     flat = buf.next_obs.transpose(1, 0, 2, 3).reshape(K, T * n, d)
     cand = np.stack([
-        Conditioned(trainer.policy, np.broadcast_to(c, (K, 1, len(c)))).value_np(flat)
+        trainer.value_np(flat, np.broadcast_to(c, (K, 1, len(c))))
         .reshape(K, T, n, -1).transpose(1, 0, 2, 3) for c in candidates])
     boot = envelope_values(buf.next_values, cand, np.broadcast_to(w_hat, buf.next_values.shape))
     cfg = trainer.cfg
@@ -102,30 +102,42 @@ def envelope_targets(trainer: MOPPO, buf: RolloutBuffer, candidates: np.ndarray
     return adv, ret, w_hat
 
 
-class _EnvelopeRule:
-    """MOPPO's ``update_rule``: the envelope target and the homotopy loss (module docstring)."""
+class EnvelopeTrainer(MOPPO):
+    """The MOPPO template conditioned on the preference (``condition_dim = m``, next
+    observations kept) whose :meth:`update` is the envelope target and the homotopy loss (the
+    module docstring).
 
-    def __init__(self, extra: int, rng: np.random.Generator) -> None:
+    Args:
+        extra: fresh candidate preferences of the envelope max besides the batch's.
+        rng: draws them (the run's generator).
+        *args, **kwargs: :class:`~pbmorl.core.moppo.MOPPO`'s, less ``condition_dim`` and
+            ``keep_next_obs``.
+
+    Attributes:
+        beta: the homotopy's β of the next update.
+    """
+
+    def __init__(self, extra: int, rng: np.random.Generator, task_id: str, *args: Any,
+                 **kwargs: Any) -> None:
+        m = envs.task_spec(task_id).n_obj
+        super().__init__(task_id, *args, condition_dim=m, keep_next_obs=True, **kwargs)
         self.extra, self.rng = extra, rng
         self.beta = 0.0
 
-    def __call__(self, trainer: MOPPO, buf: RolloutBuffer, _adv: np.ndarray, _ret: np.ndarray,
-                 per_slot: Any) -> UpdateStats:
-        m = trainer.spec.n_obj
+    def update(self, rollout: Rollout) -> UpdateStats:
+        """PPO on (w∘σ)·A of the envelope target, the critic's loss mixed by β."""
+        m, buf = self.spec.n_obj, rollout.buffer
         fresh = self.rng.dirichlet(np.ones(m), size=self.extra) if self.extra else np.zeros((0, m))
-        candidates = np.concatenate([trainer.conditions.reshape(-1, m), fresh])
-        adv, ret, w_hat = envelope_targets(trainer, buf, candidates)
+        candidates = np.concatenate([self.conditions.reshape(-1, m), fresh])
+        adv, ret, w_hat = envelope_targets(self, buf, candidates)
         T = adv.shape[0]
         scalar = np.einsum("tknm,knm->tkn", adv, w_hat)
         scalar = (scalar - scalar.mean(axis=(0, 2), keepdims=True)) / (
             scalar.std(axis=(0, 2), keepdims=True) + 1e-5)
         w_unit = w_hat / w_hat.sum(-1, keepdims=True)
-        return ppo_update(trainer.policy, trainer.optimizer, trainer.cfg,
-                          trainer.learning_rate(), per_slot(buf.obs), per_slot(buf.actions),
-                          per_slot(buf.log_probs), per_slot(scalar), per_slot(ret),
-                          per_slot(buf.values), trainer.generator,
-                          envelope=(per_slot(np.repeat(w_unit[None], T, axis=0)),
-                                    self.beta))
+        extra = {ENVELOPE_WEIGHT: self.to_slots(np.repeat(w_unit[None], T, axis=0))}
+        batch = self.transitions(rollout, self.to_slots(scalar), ret, **extra)
+        return self.ppo_update(batch, envelope_beta=self.beta)
 
 
 class MORLAdaptation(AlgorithmBase):
@@ -144,43 +156,37 @@ class MORLAdaptation(AlgorithmBase):
             raise ValueError(f"beta_start must be in [0, 1], got {cfg.beta_start}")
         if cfg.extra_candidates < 0:
             raise ValueError(f"extra_candidates must be >= 0, got {cfg.extra_candidates}")
-        spec = envs.task_spec(task_id)
-        m = spec.n_obj
+        m = envs.task_spec(task_id).n_obj
         w_dm = a_priori_weights(decision_maker, m, cfg.weight_floor)
         moppo_cfg = cfg.moppo.resolve(task_id)
-        iters = budget.total(1) // moppo_cfg.batch_size
-        if iters < 1:
-            raise ValueError(f"MORL-Adaptation on {task_id}: budget {budget.total(1)} is below "
-                             f"one batch ({moppo_cfg.batch_size} steps)")
+        iters = iterations_for(self.name, task_id, budget.total(1), moppo_cfg.batch_size)
         rng = np.random.default_rng(np.random.SeedSequence([seed, 23]))
-        trainer = MOPPO(task_id, w_dm[None], moppo_cfg, seed=seed, total_iterations=iters,
-                        env_options=cfg.env_options, condition_dim=m)
-        trainer.collector.keep_next_obs = True
-        trainer.eval_conditions[0, 0] = w_dm
-        rule = _EnvelopeRule(cfg.extra_candidates, rng)
-        trainer.update_rule = rule
+        trainer = EnvelopeTrainer(cfg.extra_candidates, rng, task_id, w_dm[None], moppo_cfg,
+                                  seed=seed, total_iterations=iters, env_options=cfg.env_options)
+        trainer.set_eval_condition(0, w_dm)
         rec = RunRecorder(self.name, task_id, seed, budget, cfg, m)
         keep = slot_snapshots(trainer, cfg.env_options)  # the EP's policies (conditioned on w_dm)
         rec.extra.update({"iterations": iters, "weights": w_dm.tolist()})
-        bar = tqdm(total=iters, disable=not progress, unit="it",
-                   desc=f"MORL-Adaptation {task_id} seed {seed}")
-        try:
+        bar = progress_bar(iters, f"MORL-Adaptation {task_id} seed {seed}", progress)
+        with stops_keep_partial(rec, bar):
             for j in range(iters):
-                trainer.conditions[0] = rng.dirichlet(np.ones(m), size=trainer.n)
-                rule.beta = cfg.beta_start + (1.0 - cfg.beta_start) * j / max(iters - 1, 1)
+                trainer.set_conditions(0, rng.dirichlet(np.ones(m), size=trainer.n))
+                trainer.beta = cfg.beta_start + (1.0 - cfg.beta_start) * j / max(iters - 1, 1)
                 step = trainer.step()
-                rec.train_env_steps += step.train_env_steps
-                rec.record(step.objectives, w_dm[None], j, step.eval_env_steps, snapshot=keep)
-                bar.update(1)
-            front = []
-            for w in das_dennis(m, 5):
-                trainer.eval_conditions[0, 0] = w
-                F, eval_steps = trainer.evaluate()
-                rec.eval_env_steps += eval_steps
-                front.append({"weight": w.tolist(), "objectives": F[0].tolist()})
-            rec.extra["final_front"] = front
-        except STOPS as err:  # a clean stop keeps everything recorded so far
-            raise rec.stopped(err) from err
-        finally:
-            bar.close()
+                record_step(rec, replace(step, weights=w_dm[None], measures={}), j,
+                            snapshot=keep)
+                bar.update()
+            rec.extra["final_front"] = self._final_front(trainer, rec, m)
         return rec.result()
+
+    @staticmethod
+    def _final_front(trainer: EnvelopeTrainer, rec: RunRecorder, m: int) -> list[dict]:
+        """The policy conditioned on each Das–Dennis weight (H = 5), its evaluation steps
+        counted."""
+        front = []
+        for w in das_dennis(m, 5):
+            trainer.set_eval_condition(0, w)
+            F, eval_steps = trainer.evaluate()
+            rec.eval_env_steps += eval_steps
+            front.append({"weight": w.tolist(), "objectives": F[0].tolist()})
+        return front

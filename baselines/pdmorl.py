@@ -44,19 +44,19 @@ from typing import Any
 
 import numpy as np
 import torch
-import torch.nn.functional as F
 from scipy.interpolate import RBFInterpolator
-from torch import nn
-from tqdm import tqdm
 
 import envs
+from baselines.pdmorl_agent import Agent, angle_deg, twin_target
 from pbmorl.core.interface import AlgorithmBase, Budget, RunResult
+from pbmorl.core.moppo import MOPPOConfig
 from pbmorl.core.moppo.config import config_from_dict
 from pbmorl.core.moppo.evaluate import Evaluator
 from pbmorl.core.moppo.normalize import ObsNormalizer
 from pbmorl.core.moppo.population import MOPPODivergedError
 from pbmorl.core.moppo.rollout import NonFiniteActionError
-from pbmorl.core.recording import STOPS, RunRecorder
+from pbmorl.core.recording import RunRecorder
+from pbmorl.core.run import iterations_for, progress_bar, stops_keep_partial
 from pbmorl.core.weights import das_dennis
 
 __all__ = ["PDMORL", "PDMORLConfig", "PreferenceInterpolator", "angle_deg", "twin_target",
@@ -71,10 +71,11 @@ class PDMORLConfig:
     target smoothing noise and its clip, exploration noise (fractions of half the action range);
     env copies (None: one per partition); gradient updates per env step; uniformly random
     actions for the first ``learning_starts`` env steps; buffer capacity; pre-run budget share;
-    evaluation period (env steps); relabelled share of each minibatch; angle weights in the actor
-    and critic losses; evaluation episodes (None: 6 for Humanoid, else 1); torch intra-op
-    threads (1: the minibatch matrices are small, and on the shared 2-core machine 2 threads
-    measured up to 5× slower per update); simulator options (``nthread``)."""
+    evaluation period (env steps); relabelled share of each minibatch; angle weights in the
+    actor and critic losses; evaluation episodes (None: the task's MOPPO default, 6 for
+    Humanoid, else 1); torch intra-op threads (1: the minibatch matrices are small, and on the
+    shared 2-core machine 2 threads measured up to 5× slower per update); simulator options
+    (``nthread``)."""
 
     hidden: int = 128
     batch_size: int = 256
@@ -118,18 +119,6 @@ class PDMORLConfig:
         return cfg
 
 
-def twin_target(q1: torch.Tensor, q2: torch.Tensor, w: torch.Tensor) -> torch.Tensor:
-    """Per sample, the vector (B, m) of the twin critic with the smaller wᵀQ (ties: Q1)."""
-    pick2 = (w * q2).sum(-1, keepdim=True) < (w * q1).sum(-1, keepdim=True)
-    return torch.where(pick2, q2, q1)
-
-
-def angle_deg(w_tilde: torch.Tensor, q: torch.Tensor) -> torch.Tensor:
-    """(B,) acos(clamp(cos(w̃, Q), 0, 0.9999)) in degrees, for w̃, Q (B, m)."""
-    cos = F.cosine_similarity(w_tilde, q, dim=-1)
-    return torch.rad2deg(torch.acos(torch.clamp(cos, 0.0, 0.9999)))
-
-
 def _unit(v: np.ndarray, w: np.ndarray) -> np.ndarray:
     """Rows of max(v, 0) scaled to unit norm; w's direction where that is ~0. (n, m)."""
     v = np.maximum(v, 0.0)
@@ -167,105 +156,6 @@ def sample_in_cell(centres: np.ndarray, cell: int, rng: np.random.Generator) -> 
             return hits[0]
 
 
-def _mlp(n_in: int, hidden: int, n_out: int) -> nn.Sequential:
-    return nn.Sequential(nn.Linear(n_in, hidden), nn.ReLU(), nn.Linear(hidden, hidden),
-                         nn.ReLU(), nn.Linear(hidden, n_out))
-
-
-class Actor(nn.Module):
-    """π(s, w): (B, d), (B, m) → (B, act_dim) within [low, high]."""
-
-    def __init__(self, d: int, m: int, act: int, hidden: int, low: np.ndarray,
-                 high: np.ndarray) -> None:
-        super().__init__()
-        self.net = _mlp(d + m, hidden, act)
-        self.register_buffer("mid", torch.as_tensor((high + low) / 2, dtype=torch.float32))
-        self.register_buffer("span", torch.as_tensor((high - low) / 2, dtype=torch.float32))
-
-    def forward(self, s: torch.Tensor, w: torch.Tensor) -> torch.Tensor:
-        return self.mid + self.span * torch.tanh(self.net(torch.cat([s, w], -1)))
-
-
-class TwinCritic(nn.Module):
-    """Q1, Q2(s, a, w): (B, d), (B, act), (B, m) → two (B, m)."""
-
-    def __init__(self, d: int, m: int, act: int, hidden: int) -> None:
-        super().__init__()
-        self.q1, self.q2 = _mlp(d + act + m, hidden, m), _mlp(d + act + m, hidden, m)
-
-    def forward(self, s: torch.Tensor, a: torch.Tensor, w: torch.Tensor
-                ) -> tuple[torch.Tensor, torch.Tensor]:
-        x = torch.cat([s, a, w], -1)
-        return self.q1(x), self.q2(x)
-
-
-class Agent:
-    """The MO-TD3 learner: networks, targets, optimisers and one gradient update."""
-
-    def __init__(self, d: int, m: int, low: np.ndarray, high: np.ndarray, cfg: PDMORLConfig,
-                 seed: int) -> None:
-        self.cfg, self.m = cfg, m
-        with torch.random.fork_rng(devices=[]):
-            torch.manual_seed(seed)
-            self.actor = Actor(d, m, len(low), cfg.hidden, low, high)
-            self.critic = TwinCritic(d, m, len(low), cfg.hidden)
-        self.actor_t = Actor(d, m, len(low), cfg.hidden, low, high)
-        self.critic_t = TwinCritic(d, m, len(low), cfg.hidden)
-        self.actor_t.load_state_dict(self.actor.state_dict())
-        self.critic_t.load_state_dict(self.critic.state_dict())
-        self.opt_a = torch.optim.Adam(self.actor.parameters(), lr=cfg.lr, fused=True)
-        self.opt_c = torch.optim.Adam(self.critic.parameters(), lr=cfg.lr, fused=True)
-        self.gen = torch.Generator().manual_seed(seed + 1)
-        self.low = torch.as_tensor(low, dtype=torch.float32)
-        self.high = torch.as_tensor(high, dtype=torch.float32)
-        self.updates = 0
-
-    def update(self, s: torch.Tensor, a: torch.Tensor, r: torch.Tensor, s2: torch.Tensor,
-               term: torch.Tensor, w: torch.Tensor, w_tilde: torch.Tensor | None
-               ) -> tuple[float, float | None]:
-        """One critic step (and, every ``policy_freq``, an actor step and target update) on a
-        minibatch: s, s2 (B, d) normalised; a (B, act); r (B, m) raw; term (B,) 0/1; w (B, m);
-        w_tilde (B, m) or None (no angle term). Returns the losses (the actor's or None)."""
-        cfg = self.cfg
-        with torch.no_grad():
-            noise = torch.randn(a.shape, generator=self.gen) * cfg.policy_noise
-            noise = noise.clamp(-cfg.noise_clip, cfg.noise_clip) * self.actor.span
-            a2 = torch.clamp(self.actor_t(s2, w) + noise, self.low, self.high)
-            y = r + cfg.gamma * (1.0 - term)[:, None] * twin_target(*self.critic_t(s2, a2, w), w)
-        q1, q2 = self.critic(s, a, w)
-        loss_c = F.smooth_l1_loss(q1, y) + F.smooth_l1_loss(q2, y)
-        if w_tilde is not None and cfg.critic_angle_weight:
-            loss_c = loss_c + cfg.critic_angle_weight * (angle_deg(w_tilde, q1).mean()
-                                                         + angle_deg(w_tilde, q2).mean())
-        self._step(self.opt_c, loss_c, "critic loss")
-        self.updates += 1
-        if self.updates % cfg.policy_freq:
-            return float(loss_c.detach()), None
-        q = self.critic.q1(torch.cat([s, self.actor(s, w), w], -1))
-        loss_a = -(w * q).sum(-1).mean()
-        if w_tilde is not None and cfg.actor_angle_weight:
-            loss_a = loss_a + cfg.actor_angle_weight * angle_deg(w_tilde, q).mean()
-        self._step(self.opt_a, loss_a, "actor loss")
-        with torch.no_grad():
-            for net, tgt in ((self.actor, self.actor_t), (self.critic, self.critic_t)):
-                for p, pt in zip(net.parameters(), tgt.parameters(), strict=True):
-                    pt.lerp_(p, cfg.tau)
-        return float(loss_c.detach()), float(loss_a.detach())
-
-    def _step(self, opt: torch.optim.Optimizer, loss: torch.Tensor, what: str) -> None:
-        if not bool(torch.isfinite(loss)):
-            raise FloatingPointError(what)
-        opt.zero_grad()
-        loss.backward()
-        opt.step()
-
-    def act(self, z: np.ndarray, w: np.ndarray) -> np.ndarray:
-        """Deterministic actions (n, act) for normalised observations z (n, d) and w (n, m)."""
-        with torch.no_grad():
-            return self.actor(torch.as_tensor(z, dtype=torch.float32),
-                              torch.as_tensor(w, dtype=torch.float32)).numpy()
-
-
 class _GridPolicy:
     """The Evaluator's view of π(·, w_k), k < K: ``mean_np`` (K, E, d) → (K, E, act)."""
 
@@ -298,6 +188,75 @@ class ReplayBuffer:
         self.n = min(self.n + len(s), self.cap)
 
 
+@dataclass
+class _Training:
+    """The state of one PD-MORL run, shared by its steps (collect, learn, evaluate)."""
+
+    cfg: PDMORLConfig
+    task_id: str
+    sim: Any
+    evaluator: Evaluator
+    agent: Agent
+    policy: _GridPolicy
+    obs_norm: ObsNormalizer
+    buf: ReplayBuffer
+    rng: np.random.Generator
+    grid: np.ndarray  # (P, m) the partition centres, also the evaluation weights
+    cells: np.ndarray  # (B,) each copy's partition
+    w_env: np.ndarray  # (B, m) each copy's current w
+    rec: RunRecorder
+    low: np.ndarray  # (act,) the action bounds, float64
+    high: np.ndarray
+    obs: np.ndarray
+    next_eval: int  # train env steps of the next periodic evaluation
+    interp: PreferenceInterpolator | None = None
+    evals: list[int] = field(default_factory=list)  # train env steps at each evaluation
+    credit: float = 0.0  # gradient updates owed
+
+    def collect(self, t: int, n_pre: int) -> None:
+        """Batched step t of every copy (random actions before ``learning_starts``), stored;
+        after the pre-run a copy whose episode ended draws a new w within its partition."""
+        cfg, rec, low, high = self.cfg, self.rec, self.low, self.high
+        B = len(self.w_env)
+        z = self.obs_norm.normalize(self.obs[None], update=True)[0]
+        if rec.train_env_steps < cfg.learning_starts:
+            a = self.rng.uniform(low, high, size=(B, len(low)))
+        else:
+            a = self.agent.act(z, self.w_env).astype(np.float64)
+            a += self.rng.normal(size=a.shape) * cfg.expl_noise * (high - low) / 2
+            a = np.clip(a, low, high)
+        st = self.sim.step(a)
+        self.buf.add(self.obs, a, st.objectives, st.final_obs, st.terminated, self.w_env)
+        rec.train_env_steps += B
+        if t >= n_pre:
+            for i in st.episodes.index:  # a new episode: a new w within the partition
+                self.w_env[i] = sample_in_cell(self.grid, int(self.cells[i]), self.rng)
+        self.obs = st.obs
+
+    def learn(self) -> None:
+        """The gradient updates owed (``update_ratio`` per env step from ``learning_starts``
+        on), made once a minibatch is stored."""
+        cfg = self.cfg
+        if self.rec.train_env_steps >= cfg.learning_starts:
+            self.credit += len(self.w_env) * cfg.update_ratio
+        if self.buf.n >= cfg.batch_size:
+            while self.credit >= 1.0:
+                self.credit -= 1.0
+                PDMORL._update(self.agent, self.buf, self.obs_norm, self.interp, self.rng, cfg,
+                               self.task_id, len(self.evals))
+
+    def evaluate(self) -> np.ndarray:
+        """Evaluate the grid weights, record them (offered to the EP) and refit w̃; (P, m)."""
+        try:
+            f, steps = self.evaluator.evaluate(self.policy, self.obs_norm)
+        except NonFiniteActionError as err:
+            raise MOPPODivergedError(self.task_id, [0], len(self.evals), "actions") from err
+        self.rec.record(f, self.grid, len(self.evals), steps)
+        self.evals.append(self.rec.train_env_steps)
+        self.interp = PreferenceInterpolator(self.grid, f)
+        return f
+
+
 class PDMORL(AlgorithmBase):
     """PD-MORL-lite; see the module docstring."""
 
@@ -310,90 +269,58 @@ class PDMORL(AlgorithmBase):
             config: PDMORLConfig | dict | None = None, progress: bool = True) -> RunResult:
         cfg = PDMORLConfig.coerce(config)
         spec = envs.task_spec(task_id)
-        if spec.kind != "mujoco":
+        if not self.applies_to(spec.kind):
             raise ValueError(f"PD-MORL runs on the MuJoCo tasks only ({envs.MUJOCO_TASK_IDS}), "
                              f"not {task_id}")
-        m, d = spec.n_obj, spec.obs_dim
-        grid = das_dennis(m, 5)
-        P = len(grid)
-        B = cfg.num_envs or P
+        B = cfg.num_envs or len(das_dennis(spec.n_obj, 5))
         total = budget.total(1)
-        n_steps = total // B
+        n_steps = iterations_for(self.name, task_id, total, B, f"one batched step of {B} copies")
         n_pre = max(1, round(cfg.prerun_share * total / B))
         if n_steps < n_pre + 1:
             raise ValueError(f"PD-MORL on {task_id}: budget {total} gives {n_steps} batched steps "
                              f"of {B} copies; the key-preference pre-run takes {n_pre} and at "
                              "least one more is needed")
+        tr = self._setup(task_id, budget, seed, cfg, B, n_steps, n_pre)
+        bar = progress_bar(n_steps * B, f"{self.name} {task_id} seed {seed}", progress, "step")
+        with stops_keep_partial(tr.rec, bar):
+            for t in range(n_steps):
+                tr.collect(t, n_pre)
+                bar.update(B)
+                tr.learn()
+                if t == n_pre - 1:  # the key solutions; the interpolator from here on
+                    tr.rec.extra["key_objectives"] = tr.evaluate().tolist()
+                    for i in range(B):
+                        tr.w_env[i] = sample_in_cell(tr.grid, int(tr.cells[i]), tr.rng)
+                elif tr.rec.train_env_steps >= tr.next_eval or t == n_steps - 1:
+                    tr.evaluate()
+                    tr.next_eval += cfg.eval_every
+        tr.rec.extra.update({"updates": tr.agent.updates, "evaluated_at": tr.evals})
+        return tr.rec.result()
+
+    def _setup(self, task_id: str, budget: Budget, seed: int, cfg: PDMORLConfig, B: int,
+               n_steps: int, n_pre: int) -> _Training:
+        """The simulator (B copies), evaluator, agent, buffer and record of a run of
+        ``n_steps`` batched steps, the first ``n_pre`` the pre-run."""
+        spec = envs.task_spec(task_id)
+        m, d = spec.n_obj, spec.obs_dim
+        grid = das_dennis(m, 5)
         torch.set_num_threads(cfg.torch_threads)
         sim = envs.make_batched(task_id, B, seed=seed, **cfg.env_options)
         low, high = sim.action_low.astype(np.float64), sim.action_high.astype(np.float64)
         eval_opts = {k: v for k, v in cfg.env_options.items() if k != "nthread"}
-        episodes = cfg.eval_episodes or (6 if task_id == "MO-Humanoid-v2" else 1)
-        evaluator = Evaluator(task_id, P, episodes, seed + _EVAL_SEED_OFFSET, eval_opts)
+        episodes = cfg.eval_episodes or MOPPOConfig().resolve(task_id).eval_episodes
+        evaluator = Evaluator(task_id, len(grid), episodes, seed + _EVAL_SEED_OFFSET, eval_opts)
         agent = Agent(d, m, low, high, cfg, seed)
-        policy = _GridPolicy(agent, grid)
-        obs_norm = ObsNormalizer(1, d)
         buf = ReplayBuffer(min(cfg.buffer_size, n_steps * B), d, len(low), m)
         rng = np.random.default_rng(np.random.SeedSequence([seed, 23]))
-        cells = np.arange(B) % P
+        cells = np.arange(B) % len(grid)
         w_env = grid[cells].copy()  # the pre-run trains each copy on its partition's centre
         rec = RunRecorder(self.name, task_id, seed, budget, cfg, m)
         rec.extra.update({"prerun_env_steps": n_pre * B, "num_envs": B,
                           "action_low": low.tolist(), "action_high": high.tolist()})
-        interp: PreferenceInterpolator | None = None
-        evals: list[int] = []
-        credit, next_eval = 0.0, n_pre * B + cfg.eval_every
-        obs = sim.reset()
-        bar = tqdm(total=n_steps * B, disable=not progress, unit="step",
-                   desc=f"PD-MORL {task_id} seed {seed}")
-
-        def evaluate() -> np.ndarray:
-            nonlocal interp
-            try:
-                f, steps = evaluator.evaluate(policy, obs_norm)
-            except NonFiniteActionError as err:
-                raise MOPPODivergedError(task_id, [0], len(evals), "actions") from err
-            rec.record(f, grid, len(evals), steps)
-            evals.append(rec.train_env_steps)
-            interp = PreferenceInterpolator(grid, f)
-            return f
-
-        try:
-            for t in range(n_steps):
-                z = obs_norm.normalize(obs[None], update=True)[0]
-                if rec.train_env_steps < cfg.learning_starts:
-                    a = rng.uniform(low, high, size=(B, len(low)))
-                else:
-                    a = agent.act(z, w_env).astype(np.float64)
-                    a += rng.normal(size=a.shape) * cfg.expl_noise * (high - low) / 2
-                    a = np.clip(a, low, high)
-                st = sim.step(a)
-                buf.add(obs, a, st.objectives, st.final_obs, st.terminated, w_env)
-                rec.train_env_steps += B
-                bar.update(B)
-                if t >= n_pre:
-                    for i in st.episodes.index:  # a new episode: a new w within the partition
-                        w_env[i] = sample_in_cell(grid, int(cells[i]), rng)
-                obs = st.obs
-                if rec.train_env_steps >= cfg.learning_starts:
-                    credit += B * cfg.update_ratio  # updates owed, made once a batch is stored
-                if buf.n >= cfg.batch_size:
-                    while credit >= 1.0:
-                        credit -= 1.0
-                        self._update(agent, buf, obs_norm, interp, rng, cfg, task_id, len(evals))
-                if t == n_pre - 1:  # the key solutions; the interpolator from here on
-                    rec.extra["key_objectives"] = evaluate().tolist()
-                    for i in range(B):
-                        w_env[i] = sample_in_cell(grid, int(cells[i]), rng)
-                elif rec.train_env_steps >= next_eval or t == n_steps - 1:
-                    evaluate()
-                    next_eval += cfg.eval_every
-        except STOPS as err:  # a clean stop keeps everything recorded so far
-            raise rec.stopped(err) from err
-        finally:
-            bar.close()
-        rec.extra.update({"updates": agent.updates, "evaluated_at": evals})
-        return rec.result()
+        return _Training(cfg, task_id, sim, evaluator, agent, _GridPolicy(agent, grid),
+                         ObsNormalizer(1, d), buf, rng, grid, cells, w_env, rec, low, high,
+                         sim.reset(), n_pre * B + cfg.eval_every)
 
     @staticmethod
     def _update(agent: Agent, buf: ReplayBuffer, obs_norm: ObsNormalizer,

@@ -34,29 +34,18 @@ from typing import Any
 
 import numpy as np
 from scipy.optimize import least_squares
-from tqdm import tqdm
 
 import envs
 from pbmorl.core.buffers import PerformanceBuffers
 from pbmorl.core.interface import AlgorithmBase, Budget, RunResult
 from pbmorl.core.metrics import hypervolume, sparsity
 from pbmorl.core.moppo import MOPPO, MOPPOConfig, WithMOPPO
-from pbmorl.core.recording import STOPS, RunRecorder, slot_snapshots
+from pbmorl.core.recording import RunRecorder, slot_snapshots
+from pbmorl.core.run import iterations_for, progress_bar, stops_keep_partial, train_recorded
 from pbmorl.core.weights import das_dennis
 
 __all__ = ["PGMORL", "PGMORLConfig", "hyperbolic", "fit_hyperbolic", "PredictionModel",
            "PerformanceBuffers", "candidate_weights", "greedy_select"]
-
-# PGMORL's warm-up and per-generation iterations over its total iterations T (tasks.md §7);
-# MMSD: the PBMORL reference code's 100 warm-up and 10 per generation over 372 iterations.
-# Go2 (Fig. 2C; not in PGMORL): Walker2d's shares, another legged task.
-_SCHEDULE = {"MO-Ant-v2": (200, 40, 976), "MO-HalfCheetah-v2": (80, 20, 610),
-             "MO-Hopper-v2": (200, 40, 976), "MO-Hopper-v3": (200, 40, 976),
-             "MO-Humanoid-v2": (200, 40, 1220), "MO-Swimmer-v2": (40, 10, 244),
-             "MO-Walker2d-v2": (80, 20, 610), "MMSD-v1": (100, 10, 372),
-             "MMSD-ref-v1": (100, 10, 372), "Go2-v0": (80, 20, 610),
-             "Go2-5obj-v0": (80, 20, 610)}
-_ALPHA = {"MO-Hopper-v3": 1e6}  # sparsity weight; 1 elsewhere
 
 
 def hyperbolic(x: np.ndarray, A: float, a: float, b: float, c: float) -> np.ndarray:
@@ -165,6 +154,64 @@ class PGMORLConfig(WithMOPPO):
     env_options: dict[str, Any] = field(default_factory=dict)
 
 
+@dataclass
+class _Evolution:
+    """The state of one PGMORL run: the trainer, its record, the prediction model and buffers."""
+
+    cfg: PGMORLConfig
+    trainer: MOPPO
+    rec: RunRecorder
+    bar: Any
+    alpha: float
+    rng: np.random.Generator
+    model: PredictionModel
+    buffers: PerformanceBuffers
+    keep: Any  # the recorder's slot snapshots (the EP's policies)
+    it: int = 0
+
+    def train(self, n: int) -> np.ndarray:
+        """``n`` recorded MOPPO iterations of every task; the objectives after the last, (K, m)."""
+        step = train_recorded(self.trainer, self.rec, n, first=self.it, bar=self.bar,
+                              snapshot=self.keep)
+        self.it += n
+        return step.objectives
+
+    def learn(self, before: np.ndarray, after: np.ndarray) -> None:
+        """Add a generation's (weight, before, after) records and its policies to the buffers."""
+        trainer = self.trainer
+        for k in range(trainer.K):
+            self.model.add(trainer.weights[k], before[k], after[k])
+            self.buffers.insert(after[k],
+                                lambda k=k: (trainer.snapshot(k), trainer.weights[k].copy()))
+
+    def select(self, after: np.ndarray) -> np.ndarray:
+        """The next K tasks, restored into the slots; their starting objectives, (K, m)
+        (``after`` when the buffers hold nothing positive yet: every task is kept)."""
+        entries = self.buffers.entries()
+        if not entries:
+            self.rec.extra["selected"].append(None)
+            return after
+        K = self.trainer.K
+        cands, preds, sources = [], [], []
+        for e, (F, (_snap, w)) in enumerate(entries):
+            c = candidate_weights(w, self.cfg.n_candidates, self.rng)
+            cands.append(c)
+            preds.append(self.model.predict(F, c))
+            sources += [(e, i) for i in range(len(c))]
+        pick = greedy_select(np.vstack(preds), self.rec.archive.objectives, K, self.alpha)
+        picks = [sources[i] for i in pick]
+        while len(picks) < K:  # fewer candidates than tasks: repeat the best
+            picks.append(picks[len(picks) % max(1, len(pick))])
+        self.rec.extra["selected"].append([[e, i] for e, i in picks])
+        starts = np.zeros((K, after.shape[1]))
+        for k, (e, i) in enumerate(picks):
+            F, (snap, _) = entries[e]
+            self.trainer.restore(k, snap)
+            self.trainer.set_weight(k, cands[e][i])
+            starts[k] = F
+        return starts
+
+
 class PGMORL(AlgorithmBase):
     """PGMORL-lite; see the module docstring."""
 
@@ -177,80 +224,45 @@ class PGMORL(AlgorithmBase):
     def run(self, task_id: str, budget: Budget, seed: int, decision_maker: Any = None,
             config: PGMORLConfig | dict | None = None, progress: bool = True) -> RunResult:
         cfg = PGMORLConfig.coerce(config)
-        spec = envs.task_spec(task_id)
-        m = spec.n_obj
+        m = envs.task_spec(task_id).n_obj
         weights = das_dennis(m, cfg.weight_divisions)
-        K = len(weights)
         moppo_cfg = cfg.moppo.resolve(task_id)
-        total = budget.total(K)
-        iterations = total // (K * moppo_cfg.batch_size)
-        w_it, g_it, t_it = _SCHEDULE[task_id]
+        warm, gen, generations = self._schedule(task_id, budget, len(weights),
+                                                moppo_cfg.batch_size, cfg)
+        iterations = warm + generations * gen
+        trainer = MOPPO(task_id, weights, moppo_cfg, seed=seed, total_iterations=iterations,
+                        env_options=cfg.env_options)
+        rec = RunRecorder(self.name, task_id, seed, budget, cfg, m, allow_negative=False)
+        keep = slot_snapshots(trainer, cfg.env_options)
+        model, buffers = PredictionModel(m), PerformanceBuffers(m)
+        rng = np.random.default_rng(np.random.SeedSequence([seed, 13]))
+        bar = progress_bar(iterations, f"{self.name} {task_id} seed {seed}", progress)
+        alpha = cfg.alpha if cfg.alpha is not None else envs.task_spec(task_id).pgmorl_alpha
+        ev = _Evolution(cfg, trainer, rec, bar, alpha, rng, model, buffers, keep)
+        with stops_keep_partial(rec, bar):
+            before, eval_steps = trainer.evaluate()
+            rec.eval_env_steps += eval_steps
+            after = ev.train(warm)
+            rec.extra["selected"] = []
+            for _ in range(generations):
+                ev.learn(before, after)
+                before = ev.select(after)
+                after = ev.train(gen)
+            ev.learn(before, after)
+        return rec.result()
+
+    def _schedule(self, task_id: str, budget: Budget, K: int, batch_size: int,
+                  cfg: PGMORLConfig) -> tuple[int, int, int]:
+        """Warm-up iterations, iterations per generation and generations the budget pays for
+        (PGMORL's shares of its total iterations, the task's ``pgmorl_iterations``)."""
+        iterations = iterations_for(self.name, task_id, budget.total(K), K * batch_size,
+                                    f"one rollout of all {K} tasks")
+        w_it, g_it, t_it = envs.task_spec(task_id).pgmorl_iterations
         warm = max(1, round((cfg.warmup_share or w_it / t_it) * iterations))
         gen = max(1, round((cfg.generation_share or g_it / t_it) * iterations))
         generations = (iterations - warm) // gen
         if generations < 1:
-            raise ValueError(f"PGMORL on {task_id}: budget {total} env steps ({iterations} "
-                             f"iterations) leaves no generation after {warm} warm-up iterations")
-        alpha = cfg.alpha if cfg.alpha is not None else _ALPHA.get(task_id, 1.0)
-        trainer = MOPPO(task_id, weights, moppo_cfg, seed=seed,
-                        total_iterations=warm + generations * gen, env_options=cfg.env_options)
-        rec = RunRecorder(self.name, task_id, seed, budget, cfg, m, allow_negative=False)
-        keep = slot_snapshots(trainer, cfg.env_options)  # the EP's policies
-        model, buffers = PredictionModel(m), PerformanceBuffers(m)
-        rng = np.random.default_rng(np.random.SeedSequence([seed, 13]))
-        bar = tqdm(total=warm + generations * gen, disable=not progress, unit="it",
-                   desc=f"PGMORL {task_id} seed {seed}")
-        it = 0
-
-        def train(n: int) -> np.ndarray:
-            nonlocal it
-            for _ in range(n):
-                step = trainer.step()
-                rec.train_env_steps += step.train_env_steps
-                rec.record(step.objectives, step.weights, it, step.eval_env_steps,
-                           measures=step.measures, snapshot=keep)
-                it += 1
-                bar.update(1)
-                bar.set_postfix(env_steps=rec.train_env_steps, ep=len(rec.archive))
-            return step.objectives
-
-        try:
-            before, eval_steps = trainer.evaluate()
-            rec.eval_env_steps += eval_steps
-            after = train(warm)
-            rec.extra["selected"] = []
-            for g in range(generations + 1):
-                for k in range(K):
-                    model.add(trainer.weights[k], before[k], after[k])
-                    buffers.insert(after[k],
-                                   lambda k=k: (trainer.snapshot(k), trainer.weights[k].copy()))
-                if g == generations:
-                    break
-                entries = buffers.entries()
-                if not entries:  # nothing positive yet: keep every task as it is
-                    rec.extra["selected"].append(None)
-                    before, after = after, train(gen)
-                    continue
-                cands, preds, sources = [], [], []
-                for e, (F, (_snap, w)) in enumerate(entries):
-                    c = candidate_weights(w, cfg.n_candidates, rng)
-                    cands.append(c)
-                    preds.append(model.predict(F, c))
-                    sources += [(e, i) for i in range(len(c))]
-                pick = greedy_select(np.vstack(preds), rec.archive.objectives, K, alpha)
-                picks = [sources[i] for i in pick]
-                while len(picks) < K:  # fewer candidates than tasks: repeat the best
-                    picks.append(picks[len(picks) % max(1, len(pick))])
-                rec.extra["selected"].append([[e, i] for e, i in picks])
-                starts = np.zeros((K, m))
-                for k, (e, i) in enumerate(picks):
-                    F, (snap, _) = entries[e]
-                    trainer.restore(k, snap)
-                    trainer.set_weight(k, cands[e][i])
-                    starts[k] = F
-                before, after = starts, train(gen)
-        except STOPS as err:  # a clean stop keeps everything recorded so far
-            raise rec.stopped(err) from err
-        finally:
-            bar.close()
-        return rec.result()
+            raise ValueError(f"PGMORL on {task_id}: budget {budget.total(K)} env steps "
+                             f"({iterations} iterations) leaves no generation after {warm} "
+                             "warm-up iterations")
+        return warm, gen, generations

@@ -17,12 +17,11 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Any
 
-from tqdm import tqdm
-
 import envs
 from pbmorl.core.interface import AlgorithmBase, Budget, RunResult
 from pbmorl.core.moppo import MOPPO, MOPPOConfig, WithMOPPO
-from pbmorl.core.recording import STOPS, RunRecorder, slot_snapshots
+from pbmorl.core.recording import RunRecorder, slot_snapshots
+from pbmorl.core.run import iterations_for, progress_bar, stops_keep_partial, train_recorded
 from pbmorl.core.weights import das_dennis
 
 __all__ = ["RA", "RAConfig"]
@@ -55,28 +54,15 @@ class RA(AlgorithmBase):
         cfg = RAConfig.coerce(config)
         spec = envs.task_spec(task_id)
         weights = das_dennis(spec.n_obj, cfg.weight_divisions)
+        K = len(weights)
         moppo_cfg = cfg.moppo.resolve(task_id)
-        per_iteration = len(weights) * moppo_cfg.batch_size
-        total = budget.total(len(weights))
-        iterations = total // per_iteration
-        if iterations < 1:
-            raise ValueError(
-                f"RA on {task_id}: budget {total} env steps is smaller than one rollout of all "
-                f"{len(weights)} learners ({per_iteration} steps = {len(weights)} × "
-                f"{moppo_cfg.num_envs} envs × {moppo_cfg.num_steps} steps)")
+        iterations = iterations_for(self.name, task_id, budget.total(K), K * moppo_cfg.batch_size,
+                                    f"one rollout of all {K} learners")
         trainer = MOPPO(task_id, weights, moppo_cfg, seed=seed, total_iterations=iterations,
                         env_options=cfg.env_options)
         rec = RunRecorder(self.name, task_id, seed, budget, cfg, spec.n_obj)
-        keep = slot_snapshots(trainer, cfg.env_options)  # the EP's policies
-        bar = tqdm(range(iterations), desc=f"RA {task_id} seed {seed}", disable=not progress,
-                   unit="it")
-        for it in bar:
-            try:
-                step = trainer.step()
-            except STOPS as err:  # a clean stop keeps everything recorded so far
-                raise rec.stopped(err) from err
-            rec.train_env_steps += step.train_env_steps
-            rec.record(step.objectives, step.weights, it, step.eval_env_steps,
-                           measures=step.measures, snapshot=keep)
-            bar.set_postfix(env_steps=rec.train_env_steps, ep=len(rec.archive))
+        bar = progress_bar(iterations, f"{self.name} {task_id} seed {seed}", progress)
+        with stops_keep_partial(rec, bar):
+            train_recorded(trainer, rec, iterations, bar=bar,
+                           snapshot=slot_snapshots(trainer, cfg.env_options))  # the EP's policies
         return rec.result()

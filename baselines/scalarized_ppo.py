@@ -22,13 +22,12 @@ from dataclasses import dataclass, field
 from typing import Any, Literal
 
 import numpy as np
-from tqdm import tqdm
 
 import envs
 from pbmorl.core.interface import AlgorithmBase, Budget, RunResult
 from pbmorl.core.moppo import MOPPO, MOPPOConfig, WithMOPPO
-from pbmorl.core.moppo.evaluate import Evaluator
-from pbmorl.core.recording import STOPS, RunRecorder, slot_snapshots
+from pbmorl.core.recording import RunRecorder, slot_snapshots
+from pbmorl.core.run import iterations_for, progress_bar, stops_keep_partial
 from pbmorl.core.snapshots import encode_policy
 
 __all__ = ["ScalarizedPPO", "ScalarizedPPOConfig", "RSL_RL_PPO"]
@@ -85,37 +84,29 @@ class ScalarizedPPO(AlgorithmBase):
             raise ValueError(f"Scalarized PPO is the Go2 baseline of Table 1: it runs on Go2-v0, "
                              f"not {task_id!r}")
         moppo_cfg = cfg.moppo.resolve(task_id)
-        iterations = budget.total(1) // moppo_cfg.batch_size
-        if iterations < 1:
-            raise ValueError(f"Scalarized PPO: budget {budget.env_steps} is below one batch of "
-                             f"{moppo_cfg.batch_size} env steps")
+        iterations = iterations_for(self.name, task_id, budget.total(1), moppo_cfg.batch_size)
         options = {"reward": cfg.reward, "reward_weights": list(cfg.weights)}
-        trainer = MOPPO(task_id, np.ones((1, 1)), moppo_cfg, seed=seed,
-                        total_iterations=iterations, env_options=options)
         # evaluated on the task's objectives (eq. 5) and measures, not on the training reward
-        trainer.evaluator = Evaluator(task_id, 1, moppo_cfg.eval_episodes or 1,
-                                      int(seed) + _EVAL_SEED_OFFSET)
+        trainer = MOPPO(task_id, np.ones((1, 1)), moppo_cfg, seed=seed,
+                        total_iterations=iterations, env_options=options, eval_env_options={},
+                        eval_seed=int(seed) + _EVAL_SEED_OFFSET)
         weight = np.asarray(cfg.weights, dtype=float)[None]
         rec = RunRecorder(self.name, task_id, seed, budget, cfg, spec.n_obj)
-        bar = tqdm(total=iterations, disable=not progress, unit="it",
-                   desc=f"PPO {cfg.reward} {tuple(cfg.weights)} {task_id} seed {seed}")
+        bar = progress_bar(iterations, f"PPO {cfg.reward} {tuple(cfg.weights)} {task_id} "
+                           f"seed {seed}", progress)
         F = None
-        try:
+        with stops_keep_partial(rec, bar):
             for it in range(iterations):
                 trainer.train_iteration()
                 rec.train_env_steps += trainer.steps_per_iteration
-                bar.update(1)
+                bar.update()
                 if (it + 1) % cfg.eval_every and it + 1 < iterations:
                     continue
                 F, eval_steps = trainer.evaluate()
-                measures = dict(trainer.evaluator.last_measures)
+                measures = trainer.last_measures
                 rec.record(F, weight, it, eval_steps, offer=False, measures=measures)
                 bar.set_postfix(speed=f"{measures['speed'][0]:.2f}",
                                 torque=f"{measures['torque'][0]:.1f}")
-        except STOPS as err:
-            raise rec.stopped(err) from err
-        finally:
-            bar.close()
         assert F is not None
         # the output is the final policy (a scalarised method returns one policy)
         final = rec.points[-1].measures

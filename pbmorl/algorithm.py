@@ -40,24 +40,21 @@ from dataclasses import dataclass, field, replace
 from typing import Any, Literal
 
 import numpy as np
-from tqdm import tqdm
 
 import envs
-from pbmorl.consult import random_pair, select_pair
+from pbmorl.consult import PreferenceData, random_pair, select_pair
 from pbmorl.core.archive import prune_by_utility
 from pbmorl.core.decision import QueryContext, ask, wants_context
 from pbmorl.core.interface import AlgorithmBase, Budget, RunResult
 from pbmorl.core.moppo import MOPPO, MOPPOConfig, WithMOPPO
-from pbmorl.core.recording import STOPS, RunRecorder, slot_snapshots
+from pbmorl.core.recording import RunRecorder, slot_snapshots
+from pbmorl.core.run import iterations_for, progress_bar, record_step, stops_keep_partial
 from pbmorl.core.weights import das_dennis
 from pbmorl.preference.gp import EvidenceSelectedGP, PreferenceGP
 from pbmorl.stored import StoredPopulation
 from pbmorl.translate import translate
 
 __all__ = ["PBMORL", "PBMORLConfig", "query_schedule"]
-
-# Table 4: seeding steps over total steps, per environment family
-_SEEDING_SHARE = {"mujoco": 0.05, "mmsd": 0.01, "go2": 0.05}  # Go2: not given; MuJoCo's
 
 
 @dataclass(frozen=True)
@@ -67,7 +64,7 @@ class PBMORLConfig(WithMOPPO):
     Attributes:
         weight_divisions: H of the seeding weights (5: 6 tasks for m = 2, 21 for m = 3).
         dense_divisions: H̃ of translation's dense weights (20).
-        seeding_share: share of the budget for seeding; None: Table 4's per environment.
+        seeding_share: share of the budget for seeding; None: the task's (Table 4, ``TaskSpec``).
         n_queries: decision-maker queries q (40).
         iterations_per_round: MOPPO iterations of one round (st_r; the authors' 10).
         ep_prune, ep_prune_every, ep_prune_keep: EP pruning (module docstring): on, every 10
@@ -151,31 +148,48 @@ def _make_model(cfg: PBMORLConfig, seed: int):
     return LinearWeightPosterior(seed=seed)
 
 
-class _PreferenceData:
-    """The queried objective vectors (unique: the GP's inputs), the comparisons among them, and
-    how often each policy (a slot's lineage, see ``lineage``) was queried."""
+@dataclass(frozen=True, eq=False)
+class _Plan:
+    """How a run spends its budget: K slots (the seeding ``weights``, (K, m)) × ``iterations``
+    MOPPO iterations, the first ``seeding`` of them seeding, then rounds of ``round_iters``
+    iterations; round r asks ``schedule[r]`` queries."""
 
-    def __init__(self) -> None:
-        self.X: list[np.ndarray] = []
-        self.index: dict[tuple[float, ...], int] = {}
-        self.comparisons: list[tuple[int, int, int]] = []
-        self.queried: dict[int, int] = {}
+    weights: np.ndarray
+    moppo: MOPPOConfig
+    iterations: int
+    seeding: int
+    round_iters: list[int]
+    schedule: np.ndarray
 
-    def add(self, F1: np.ndarray, F2: np.ndarray, outcome: int, p1: int, p2: int) -> None:
-        ids = []
-        for F in (F1, F2):
-            k = tuple(float(x) for x in F)
-            if k not in self.index:
-                self.index[k] = len(self.X)
-                self.X.append(np.asarray(F, dtype=np.float64))
-            ids.append(self.index[k])
-        self.comparisons.append((ids[0], ids[1], outcome))
-        for p in (p1, p2):
-            self.queried[int(p)] = self.queried.get(int(p), 0) + 1
-
-    def counts(self, policies: np.ndarray) -> np.ndarray:
-        """ñ_π: times each candidate policy took part in a query."""
-        return np.array([self.queried.get(int(p), 0) for p in policies], dtype=float)
+    @classmethod
+    def of(cls, task_id: str, budget: Budget, cfg: PBMORLConfig) -> _Plan:
+        """Budget to iterations, refusing one with no round. Rounds are
+        ``iterations_per_round`` long; the last also takes the iterations left over, so every
+        policy trains the budget's whole number of iterations, like a one-network method's."""
+        spec = envs.task_spec(task_id)
+        weights = das_dennis(spec.n_obj, cfg.weight_divisions)
+        K = len(weights)
+        moppo_cfg = cfg.moppo.resolve(task_id)
+        per_iteration, total = K * moppo_cfg.batch_size, budget.total(K)
+        iterations = iterations_for(PBMORL.name, task_id, total, per_iteration,
+                                    f"one rollout of all {K} tasks")
+        share = cfg.seeding_share if cfg.seeding_share is not None else spec.seeding_share
+        seeding = max(1, int(np.ceil(share * total / per_iteration - 1e-9)))
+        rounds = (iterations - seeding) // cfg.iterations_per_round
+        if rounds < 1:
+            raise ValueError(
+                f"PBMORL on {task_id}: budget {total} env steps ({iterations} iterations of "
+                f"{per_iteration} steps) leaves no round of {cfg.iterations_per_round} "
+                f"iteration(s) after {seeding} seeding iteration(s)")
+        schedule = query_schedule(cfg.n_queries, rounds)
+        if schedule.max(initial=0) > K:
+            raise ValueError(
+                f"PBMORL: {cfg.n_queries} queries over {rounds} rounds would need "
+                f"{schedule.max()} queries in one round, more than the {K} policies of a round; "
+                "lower n_queries or raise the budget")
+        round_iters = [cfg.iterations_per_round] * rounds
+        round_iters[-1] += iterations - seeding - rounds * cfg.iterations_per_round
+        return cls(weights, moppo_cfg, iterations, seeding, round_iters, schedule)
 
 
 @dataclass
@@ -183,6 +197,7 @@ class _Run:
     """The state of one PBMORL run, shared by its phases (seed, elicit, translate, train)."""
 
     cfg: PBMORLConfig
+    plan: _Plan
     task_id: str
     trainer: MOPPO
     rec: RunRecorder
@@ -191,7 +206,7 @@ class _Run:
     population: StoredPopulation
     bar: Any
     decision_maker: Any
-    data: _PreferenceData = field(default_factory=_PreferenceData)
+    data: PreferenceData = field(default_factory=PreferenceData)
     fitted: bool = False
     it: int = 0
     F_now: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))
@@ -220,80 +235,57 @@ class PBMORL(AlgorithmBase):
         if decision_maker is None:
             raise ValueError("PBMORL needs a decision maker "
                              "(e.g. pbmorl.core.decision.SimulatedDM)")
-        st, seeding_iters, round_iters, schedule = self._setup(task_id, budget, seed,
-                                                               decision_maker, cfg, progress)
-        try:
-            for s_it in range(seeding_iters):
-                # the policies seeding ends with are the first candidates: the EP starts there
-                self._train(st, offer=s_it == seeding_iters - 1)
-            st.trainer.scalarization = "ws"
-            for r, n_iters in enumerate(round_iters):
-                if self._elicit(st, r, int(schedule[r])):
-                    self._translate(st, r)  # Alg. 1: only when the DM was queried
-                for _ in range(n_iters):
-                    self._train(st, offer=True)
-                if cfg.ep_prune and (r + 1) % cfg.ep_prune_every == 0:
-                    self._prune(st, r)
-            if st.with_context:
-                decision_maker.receive_context(self._context(
-                    task_id, st.trainer, st.rec, st.model if st.fitted else None, st.snapshots,
-                    None, cfg.n_queries, st.measured))
-        except STOPS as err:  # a clean stop keeps everything recorded so far
-            raise st.rec.stopped(err) from err
-        finally:
-            st.bar.close()
+        st = self._setup(task_id, budget, seed, decision_maker, cfg, progress)
+        with stops_keep_partial(st.rec, st.bar):
+            self._seed(st)
+            for r, n_iters in enumerate(st.plan.round_iters):
+                self._round(st, r, n_iters)
+            if st.with_context:  # the end: the EP as it stands, no pair
+                decision_maker.receive_context(self._context(st, None))
         return st.rec.result()
 
     def _setup(self, task_id: str, budget: Budget, seed: int, decision_maker: Any,
-               cfg: PBMORLConfig, progress: bool) -> tuple[_Run, int, list[int], np.ndarray]:
-        """Budget to iterations (refusing one with no round), the trainer and the run state.
-        Rounds are ``iterations_per_round`` long; the last also takes the iterations left over,
-        so every policy trains the budget's whole number of iterations, like a one-network
-        method's."""
-        spec = envs.task_spec(task_id)
-        weights = das_dennis(spec.n_obj, cfg.weight_divisions)
-        K = len(weights)
-        moppo_cfg = cfg.moppo.resolve(task_id)
-        per_iteration = K * moppo_cfg.batch_size
-        total = budget.total(K)
-        iterations = total // per_iteration
-        share = cfg.seeding_share if cfg.seeding_share is not None else _SEEDING_SHARE[spec.kind]
-        seeding_iters = max(1, int(np.ceil(share * total / per_iteration - 1e-9)))
-        rounds = (iterations - seeding_iters) // cfg.iterations_per_round
-        if rounds < 1:
-            raise ValueError(
-                f"PBMORL on {task_id}: budget {total} env steps ({iterations} iterations of "
-                f"{per_iteration} steps) leaves no round of {cfg.iterations_per_round} "
-                f"iteration(s) after {seeding_iters} seeding iteration(s)")
-        schedule = query_schedule(cfg.n_queries, rounds)
-        if schedule.max(initial=0) > K:
-            raise ValueError(
-                f"PBMORL: {cfg.n_queries} queries over {rounds} rounds would need "
-                f"{schedule.max()} queries in one round, more than the {K} policies of a round; "
-                "lower n_queries or raise the budget")
-        round_iters = [cfg.iterations_per_round] * rounds
-        round_iters[-1] += iterations - seeding_iters - rounds * cfg.iterations_per_round
-        trainer = MOPPO(task_id, weights,
-                        replace(moppo_cfg, scalarization=cfg.seeding_scalarization), seed=seed,
-                        total_iterations=iterations, env_options=cfg.env_options)
+               cfg: PBMORLConfig, progress: bool) -> _Run:
+        """The plan, the trainer (seeding with ``seeding_scalarization``), the record and the
+        run state."""
+        plan = _Plan.of(task_id, budget, cfg)
+        K, m = plan.weights.shape
+        trainer = MOPPO(task_id, plan.weights,
+                        replace(plan.moppo, scalarization=cfg.seeding_scalarization), seed=seed,
+                        total_iterations=plan.iterations, env_options=cfg.env_options)
         # the EP keeps points with a negative component (method.md: PGMORL's dropping of them is
         # a defect of the reference code not to reproduce)
-        rec = RunRecorder(self.name, task_id, seed, budget, cfg, spec.n_obj)
-        rec.extra.update({"seeding_iterations": seeding_iters, "rounds": rounds,
-                          "last_round_iterations": round_iters[-1],
-                          "query_schedule": schedule.tolist(), "predictions": [],
+        rec = RunRecorder(self.name, task_id, seed, budget, cfg, m)
+        rec.extra.update({"seeding_iterations": plan.seeding, "rounds": len(plan.round_iters),
+                          "last_round_iterations": plan.round_iters[-1],
+                          "query_schedule": plan.schedule.tolist(), "predictions": [],
                           "ep_pruned": []})
-        bar = tqdm(total=iterations, disable=not progress,
-                   desc=f"PBMORL {task_id} seed {seed}", unit="it")
-        st = _Run(cfg, task_id, trainer, rec, np.random.default_rng(np.random.SeedSequence(
-                      [seed, 7])), _make_model(cfg, seed),
-                  StoredPopulation(spec.n_obj, cfg.buffer_size, cfg.buffer_directions), bar,
-                  decision_maker, F_now=np.zeros((K, spec.n_obj)), lineage=np.arange(K),
-                  next_id=K, seen_lo=np.full(spec.n_obj, np.inf),
-                  seen_hi=np.full(spec.n_obj, -np.inf),
-                  with_context=wants_context(decision_maker),
-                  keep_policy=slot_snapshots(trainer, cfg.env_options))
-        return st, seeding_iters, round_iters, schedule
+        bar = progress_bar(plan.iterations, f"{self.name} {task_id} seed {seed}", progress)
+        return _Run(cfg, plan, task_id, trainer, rec,
+                    np.random.default_rng(np.random.SeedSequence([seed, 7])),
+                    _make_model(cfg, seed),
+                    StoredPopulation(m, cfg.buffer_size, cfg.buffer_directions), bar,
+                    decision_maker, F_now=np.zeros((K, m)), lineage=np.arange(K), next_id=K,
+                    seen_lo=np.full(m, np.inf), seen_hi=np.full(m, -np.inf),
+                    with_context=wants_context(decision_maker),
+                    keep_policy=slot_snapshots(trainer, cfg.env_options))
+
+    def _seed(self, st: _Run) -> None:
+        """§3.1: the seeding iterations; the policies seeding ends with are the first
+        candidates (the EP starts there). Weighted sums from then on."""
+        for s_it in range(st.plan.seeding):
+            self._train(st, offer=s_it == st.plan.seeding - 1)
+        st.trainer.scalarization = "ws"
+
+    def _round(self, st: _Run, r: int, n_iters: int) -> None:
+        """Round r: elicit, translate (Alg. 1: only when the DM was queried), train ``n_iters``
+        iterations, and prune the EP every ``ep_prune_every`` rounds."""
+        if self._elicit(st, r, int(st.plan.schedule[r])):
+            self._translate(st, r)
+        for _ in range(n_iters):
+            self._train(st, offer=True)
+        if st.cfg.ep_prune and (r + 1) % st.cfg.ep_prune_every == 0:
+            self._prune(st, r)
 
     @staticmethod
     def _train(st: _Run, offer: bool) -> None:
@@ -301,10 +293,8 @@ class PBMORL(AlgorithmBase):
         the population, keep what queries may show."""
         trainer, rec = st.trainer, st.rec
         step = trainer.step()
-        rec.train_env_steps += step.train_env_steps
-        rec.record(step.objectives, step.weights, st.it, step.eval_env_steps, offer=offer,
-                   tags=[{"policy": int(p)} for p in st.lineage], measures=step.measures,
-                   snapshot=st.keep_policy)
+        record_step(rec, step, st.it, offer=offer, snapshot=st.keep_policy,
+                    tags=[{"policy": int(p)} for p in st.lineage])
         st.F_now = step.objectives
         st.population.offer(trainer, st.F_now, st.lineage)
         if step.measures or st.with_context:
@@ -344,9 +334,7 @@ class PBMORL(AlgorithmBase):
                 i, j = select_pair(mean, var, st.data.counts(cand_id), len(rec.queries),
                                    cfg.alpha)
             if st.with_context:
-                st.decision_maker.receive_context(self._context(
-                    st.task_id, st.trainer, rec, st.model if st.fitted else None, st.snapshots,
-                    (cand_F[i], cand_F[j]), cfg.n_queries, st.measured))
+                st.decision_maker.receive_context(self._context(st, (cand_F[i], cand_F[j])))
             answer = ask(st.decision_maker, cand_F[i], cand_F[j])
             st.data.add(cand_F[i], cand_F[j], int(answer), cand_id[i], cand_id[j])
             rec.queries.append({"round": r, "env_steps": rec.train_env_steps,
@@ -389,22 +377,22 @@ class PBMORL(AlgorithmBase):
         archive.retain(keep)
 
     @staticmethod
-    def _context(task_id: str, trainer: MOPPO, rec: RunRecorder, model: Any,
-                 snapshots: dict[tuple[float, ...], dict],
-                 pair: tuple[np.ndarray, np.ndarray] | None, n_queries: int,
-                 measured: dict[tuple[float, ...], dict] | None = None) -> QueryContext:
-        """The query's context (read-only: the model is copied before it predicts)."""
+    def _context(st: _Run, pair: tuple[np.ndarray, np.ndarray] | None) -> QueryContext:
+        """The context of a query on ``pair`` (None: the run's end): the EP with the model's
+        predictions (read-only: the model is copied before it predicts), and the snapshots and
+        measures of the vectors shown."""
+        rec, snapshots, measured = st.rec, st.snapshots, st.measured
         ep = rec.archive.objectives.copy()
         mean = var = None
-        if model is not None and len(ep):
-            mean, var = copy.deepcopy(model).predict(ep)
+        if st.fitted and len(ep):
+            mean, var = copy.deepcopy(st.model).predict(ep)
             mean, var = np.asarray(mean, dtype=float), np.asarray(var, dtype=float)
         keys = [tuple(float(x) for x in F) for F in (pair if pair is not None else ())]
         keys += [tuple(float(x) for x in F) for F in ep]
         return QueryContext(
-            task_id=task_id, pair=None if pair is None else (pair[0].copy(), pair[1].copy()),
-            query_index=len(rec.queries), n_queries=n_queries,
+            task_id=st.task_id, pair=None if pair is None else (pair[0].copy(), pair[1].copy()),
+            query_index=len(rec.queries), n_queries=st.cfg.n_queries,
             env_steps=rec.train_env_steps, ep=ep, ep_mean=mean, ep_var=var,
             snapshots={k: snapshots[k] for k in keys if k in snapshots},
             measures={k: dict(measured[k]) for k in keys if measured and k in measured},
-            obs_clip=float(trainer.cfg.obs_clip), norm_eps=float(trainer.cfg.norm_eps))
+            obs_clip=float(st.trainer.cfg.obs_clip), norm_eps=float(st.trainer.cfg.norm_eps))

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["acquisition", "select_pair", "random_pair"]
+__all__ = ["acquisition", "select_pair", "random_pair", "PreferenceData"]
 
 
 def acquisition(mean: np.ndarray, var: np.ndarray, counts: np.ndarray, n_queries: int,
@@ -44,3 +44,31 @@ def random_pair(n: int, rng: np.random.Generator) -> tuple[int, int]:
         raise ValueError("consultation needs at least two candidate policies")
     i, j = rng.choice(n, size=2, replace=False)
     return int(i), int(j)
+
+
+class PreferenceData:
+    """The queried objective vectors (unique: the preference model's inputs), the comparisons
+    among them (index, index, answer), and ñ_π: how often each policy id was queried."""
+
+    def __init__(self) -> None:
+        self.X: list[np.ndarray] = []
+        self.index: dict[tuple[float, ...], int] = {}
+        self.comparisons: list[tuple[int, int, int]] = []
+        self.queried: dict[int, int] = {}
+
+    def add(self, F1: np.ndarray, F2: np.ndarray, outcome: int, p1: int, p2: int) -> None:
+        """One answered query: the vectors (m,) shown, the answer, the two policies' ids."""
+        ids = []
+        for F in (F1, F2):
+            k = tuple(float(x) for x in F)
+            if k not in self.index:
+                self.index[k] = len(self.X)
+                self.X.append(np.asarray(F, dtype=np.float64))
+            ids.append(self.index[k])
+        self.comparisons.append((ids[0], ids[1], outcome))
+        for p in (p1, p2):
+            self.queried[int(p)] = self.queried.get(int(p), 0) + 1
+
+    def counts(self, policies: np.ndarray) -> np.ndarray:
+        """ñ_π (n,): times each of the candidate policy ids (n,) took part in a query."""
+        return np.array([self.queried.get(int(p), 0) for p in policies], dtype=float)

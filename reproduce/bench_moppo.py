@@ -43,7 +43,7 @@ def _train_ours(task: str, K: int, iterations: int, threads: int) -> dict:
     for _ in range(iterations):
         eval_steps += trainer.step().eval_env_steps
     elapsed = time.perf_counter() - t0
-    lengths = list(trainer.collector.episode_lengths)
+    lengths = trainer.episode_lengths
     return {"env_steps": iterations * trainer.steps_per_iteration, "seconds": elapsed,
             "eval_env_steps": eval_steps, "copies": trainer.K * trainer.n,
             "mean_episode_steps": int(np.mean(lengths)) if lengths else 500,

@@ -2,7 +2,7 @@
 
     python -m reproduce.<name> [--budget smoke|small|paper] [--protocol paper|equal-compute]
                                [--seeds K] [--executor local|ray] [--workers N]
-                               [--address ADDR] [--only TASK ...]
+                               [--address ADDR] [--only TASK ...] [--plan [--cores N]]
 
 It runs the experiment's grid through the runner (finished runs are loaded from their records,
 missing ones run; an interrupted grid resumes on the next call), scores the output sets and
@@ -20,16 +20,18 @@ from collections.abc import Callable, Sequence
 
 import pandas as pd
 
+from envs.batched import default_threads
 from pbmorl.core.interface import RunResult
 from reproduce import paper as paper_mod
 from reproduce import registry
 from reproduce.budgets import BUDGETS, PROTOCOLS, BudgetLevel, get_budget
 from reproduce.experiments import Experiment
+from reproduce.plan import PlannedRun, brief, format_plan, plan_runs, speed_check
 from reproduce.runner import RECORD_ROOT, GridStopped, RecordStore, RunSpec, run_grid
 from reproduce.tables import score, sign_checks, summarise, to_latex, to_markdown
 
 __all__ = ["parse", "add_grid_arguments", "parse_checked", "run_experiment", "run_or_load",
-           "table_main", "Context", "retire_partial"]
+           "table_main", "Context", "retire_partial", "show_plan"]
 
 
 class Context:
@@ -38,8 +40,9 @@ class Context:
     def __init__(self, exp: Experiment, budget: BudgetLevel, seeds: list[int],
                  results: dict[RunSpec, RunResult], out: str, command: str,
                  only: list[str] | None, total: int | None = None, complete: bool = False,
-                 runs: str = RECORD_ROOT) -> None:
+                 runs: str = RECORD_ROOT, planned: bool = False) -> None:
         self.exp, self.budget, self.seeds, self.results = exp, budget, seeds, results
+        self.planned = planned  # --plan: the plan was printed, nothing ran or is written
         self.runs = runs
         self.out, self.command, self.only, self.total = out, command, only, total
         # every run of the whole grid (no --only, no --no-run) finished: the outputs written
@@ -93,6 +96,11 @@ def add_grid_arguments(parser: argparse.ArgumentParser, seeds_help: str, only_he
     parser.add_argument("--out", default=None,
                         help="output folder (results/<budget>, or results/<budget>-equal-compute)")
     parser.add_argument("--no-progress", action="store_true")
+    parser.add_argument("--plan", action="store_true",
+                        help="print the grid's runs, env steps per column and the estimated wall "
+                             "time (from a ~10 s speed check here), then exit without training")
+    parser.add_argument("--cores", type=int, default=None, metavar="N",
+                        help="with --plan: also estimate the wall time on an N-core Ray cluster")
     parser.add_argument("--no-run", action="store_true",
                         help="run nothing: tabulate the finished records only (a partial grid's "
                              "table, marked as such, written to <out>/partial/; removed when the "
@@ -107,6 +115,10 @@ def parse_checked(parser: argparse.ArgumentParser, argv: Sequence[str] | None
         parser.error("--seeds must be >= 1")
     if args.workers is not None and args.workers < 1:
         parser.error("--workers must be >= 1")
+    if args.cores is not None and args.cores < 1:
+        parser.error(f"--cores must be >= 1 (the Ray cluster's cores), got {args.cores}")
+    if args.cores is not None and not args.plan:
+        parser.error("--cores goes with --plan (the cluster estimate)")
     return args
 
 
@@ -137,6 +149,9 @@ def run_experiment(exp: Experiment, argv: Sequence[str] | None, what: str) -> Co
     words = list(sys.argv[1:] if argv is None else argv)
     command = " ".join(["python", "-m", f"reproduce.{exp.name}", *map(shlex.quote, words)])
     print(f"{exp.name}: {len(specs)} runs; {budget.summary()}", flush=True)
+    planned = plan_runs(_plan_items(exp, budget, seeds, args.only), args.runs)
+    if show_plan(exp.name, planned, args):
+        return Context(exp, budget, seeds, {}, "", command, args.only, len(specs), planned=True)
     results = run_or_load(specs, args, command)
     done = {s: r for s, r in zip(specs, results, strict=True) if r is not None}
     out = args.out or os.path.join("results", budget.folder)
@@ -153,6 +168,28 @@ def run_experiment(exp: Experiment, argv: Sequence[str] | None, what: str) -> Co
     complete = not args.no_run and whole and len(done) == len(specs)
     return Context(exp, budget, seeds, done, out, command, args.only, len(specs), complete,
                    args.runs)
+
+
+def _plan_items(exp: Experiment, budget: BudgetLevel, seeds: Sequence[int],
+                only: Sequence[str] | None) -> list[tuple[str, RunSpec, RunSpec]]:
+    """(column label, spec, the same cell at the smoke budget) for every run of the grid."""
+    smoke = get_budget("smoke").with_protocol(budget.protocol)
+    return [(column.label, exp.spec(task, column, pref, seed, budget),
+             exp.spec(task, column, pref, 0, smoke))
+            for task, column in exp.cells(only) for pref in exp.preferences(task)
+            for seed in seeds]
+
+
+def show_plan(name: str, planned: Sequence[PlannedRun], args: argparse.Namespace) -> bool:
+    """With ``--plan``: print the whole plan (speed check included) and return True (train
+    nothing); else print its short block before the grid starts and return False."""
+    if not args.plan:
+        print(brief(name, planned), flush=True)
+        return False
+    check = speed_check(planned)
+    workers = args.workers or default_threads()
+    print(format_plan(name, planned, check, workers, args.cores), flush=True)
+    return True
 
 
 def _partial_what(only: Sequence[str] | None, seeds: Sequence[int], budget: BudgetLevel) -> str:
@@ -244,6 +281,8 @@ def table_main(exp: Experiment, argv: Sequence[str] | None = None,
                extra: Callable[[Context], None] | None = None) -> int:
     """The ``main`` of a table module."""
     ctx = run_experiment(exp, argv, f"Table {exp.paper_table}" if exp.paper_table else exp.name)
+    if ctx.planned:
+        return 0
     write_table(ctx)
     if extra is not None:
         extra(ctx)

@@ -6,7 +6,10 @@ overrides (a PBMORL variant is PBMORL with another preference model, scalarisati
 budget's MOPPO settings and query count are merged under the column's own overrides. Runs with the
 same spec are shared between tables (Table 9's "PBMORL (40 queries)" is Table 6's PBMORL).
 A-posteriori methods (RA, PGMORL, MOIA, PD-MORL) run once per task and seed
-(preference ``"none"``); their output set is scored for every preference.
+(preference ``"none"``); their output set is scored for every preference. Which algorithms learn
+with MOPPO, query or are a-posteriori is read from their classes (:mod:`reproduce.registry`); a
+column's config keys are checked against its algorithm's config class when the column is defined
+(an unknown field is a ValueError at import, not a failure in a worker).
 """
 
 from __future__ import annotations
@@ -30,8 +33,6 @@ PAPER_TASKS = {"Ant-v2": "MO-Ant-v2", "HalfCheetah-v2": "MO-HalfCheetah-v2",
                "Walker2d-v2": "MO-Walker2d-v2", "MMSD": "MMSD-v1"}
 ALL_TASKS = tuple(PAPER_TASKS.values())
 MUJOCO = tuple(t for t in ALL_TASKS if t != "MMSD-v1")
-_NO_MOPPO = frozenset({"MOIA", "PD-MORL"})  # algorithms without a MOPPO learner
-_QUERYING = frozenset({"PBMORL", "MORAL"})  # algorithms with a query budget
 
 
 @dataclass(frozen=True)
@@ -45,6 +46,11 @@ class Column:
         paper_label: the paper CSV's name of the column, if it differs from ``label``.
         query_share: this column's queries as a share of the budget's (Table 9's 20 and 10 of
             40: 0.5 and 0.25); at the smoke budget's 2 queries that is 1 and 1 (at least one).
+
+    Raises:
+        KeyError: an algorithm the registry does not know.
+        ValueError: a config key the algorithm's config class lacks (a nested ``moppo`` key
+            one :class:`~pbmorl.core.moppo.MOPPOConfig` lacks), named with the column.
     """
 
     label: str
@@ -52,6 +58,13 @@ class Column:
     config: dict[str, Any] = field(default_factory=dict)
     paper_label: str | None = None
     query_share: float | None = None
+
+    def __post_init__(self) -> None:
+        unknown = registry.unknown_config_fields(self.algorithm, self.config)
+        if unknown:
+            cls = registry.algorithm_class(self.algorithm).config_class
+            raise ValueError(f"column {self.label!r} ({self.algorithm}): unknown config "
+                             f"field(s) {', '.join(unknown)} of {cls.__name__}")
 
 
 @dataclass(frozen=True)
@@ -111,11 +124,16 @@ def budget_spec(algorithm: str, task_id: str, preference: str, seed: int, budget
                 overrides: dict[str, Any], query_share: float | None = None) -> RunSpec:
     """A run at ``budget``: the budget's overrides of ``algorithm``, its MOPPO settings for the
     task and (for querying methods) its query count scaled by ``query_share``, then
-    ``overrides`` merged on top (one level deep); a-posteriori methods get no preference."""
+    ``overrides`` merged on top (one level deep); a-posteriori methods get no preference.
+
+    Raises:
+        ValueError: the merged config has a field the algorithm's config class lacks.
+    """
+    cls = registry.algorithm_class(algorithm)
     config: dict[str, Any] = copy.deepcopy(budget.overrides.get(algorithm, {}))
-    if algorithm not in _NO_MOPPO:
+    if cls.uses_moppo():
         config["moppo"] = {**budget.moppo_for(task_id), **config.get("moppo", {})}
-    if algorithm in _QUERYING:
+    if cls.queries:
         share = 1.0 if query_share is None else query_share
         config["n_queries"] = max(1, round(share * budget.n_queries))
     for key, value in overrides.items():
@@ -123,7 +141,11 @@ def budget_spec(algorithm: str, task_id: str, preference: str, seed: int, budget
             config[key] = {**config[key], **value}
         else:
             config[key] = value
-    if algorithm in registry.A_POSTERIORI:
+    unknown = registry.unknown_config_fields(algorithm, config)
+    if unknown:  # the budget's overrides, checked here in the driver rather than in a worker
+        raise ValueError(f"{algorithm} at budget {budget.name!r}: unknown config field(s) "
+                         f"{', '.join(unknown)} of {cls.config_class.__name__}")
+    if cls.a_posteriori:
         preference = registry.NO_PREFERENCE
     return RunSpec(algorithm, task_id, preference, seed, budget.name, budget.steps(task_id),
                    config, budget.protocol)

@@ -20,7 +20,7 @@ import envs
 from pbmorl.core.decision import a_priori_weights
 from reproduce import registry
 from reproduce.cli import Context
-from reproduce.fig_common import fig_main
+from reproduce.entry import figure
 
 __all__ = ["final_round_weights", "draw", "main"]
 
@@ -70,12 +70,4 @@ def draw(ctx: Context, seed: int = 0) -> plt.Figure:
     return fig
 
 
-GRID = "table6"  # the experiment whose runs the figure draws (reproduce.all reads it)
-
-
-def main(argv: Sequence[str] | None = None) -> int:
-    return fig_main("fig11", GRID, "Figure 11", draw, argv)
-
-
-if __name__ == "__main__":
-    raise SystemExit(main())
+GRID, draw, main = figure("fig11", __name__, draw)

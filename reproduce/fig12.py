@@ -9,14 +9,12 @@ when it is fuzzy, 0.7 on f_i and 0.3 on the other objective(s) (App. D.5).
 
 from __future__ import annotations
 
-from collections.abc import Sequence
-
 import matplotlib.pyplot as plt
 import numpy as np
 
 import envs
 from reproduce.cli import Context
-from reproduce.fig_common import fig_main
+from reproduce.entry import figure
 from reproduce.figures import plot_front_sets
 
 
@@ -44,12 +42,4 @@ def draw(ctx: Context, seed: int = 0) -> plt.Figure:
     return fig
 
 
-GRID = "fig12"  # the experiment whose runs the figure draws (reproduce.all reads it)
-
-
-def main(argv: Sequence[str] | None = None) -> int:
-    return fig_main("fig12", GRID, "Figure 12", draw, argv)
-
-
-if __name__ == "__main__":
-    raise SystemExit(main())
+GRID, draw, main = figure("fig12", __name__, draw)

@@ -15,7 +15,6 @@ import re
 
 os.environ.setdefault("MUJOCO_GL", "egl")  # before MuJoCo is imported (reproduce.go2_render)
 
-from collections.abc import Sequence  # noqa: E402
 
 import matplotlib  # noqa: E402
 
@@ -25,9 +24,10 @@ import numpy as np  # noqa: E402
 
 from pbmorl.core.go2_profiles import go2_utility  # noqa: E402
 from pbmorl.core.snapshots import decode_policy  # noqa: E402
+from reproduce.entry import go2_figure  # noqa: E402
 from reproduce.go2_experiments import get_go2_experiment  # noqa: E402
 from reproduce.go2_render import policy_frames  # noqa: E402
-from reproduce.go2_tables import Go2Context, go2_fig_main  # noqa: E402
+from reproduce.go2_tables import Go2Context  # noqa: E402
 
 EXPERIMENT = get_go2_experiment("fig2")
 TIMES_S = (0.5, 1.0, 2.0, 4.0)
@@ -116,9 +116,4 @@ def _panel_c(ax: plt.Axes, ctx: Go2Context) -> None:
     ax.legend(fontsize=6)
 
 
-def main(argv: Sequence[str] | None = None) -> int:
-    return go2_fig_main(EXPERIMENT, draw, argv)
-
-
-if __name__ == "__main__":
-    raise SystemExit(main())
+main = go2_figure(EXPERIMENT, draw, __name__)

@@ -8,12 +8,10 @@ accepts.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
-
 import matplotlib.pyplot as plt
 
 from reproduce.cli import Context
-from reproduce.fig_common import fig_main
+from reproduce.entry import figure
 from reproduce.figures import front_panels
 
 SELECTED = [("MO-Hopper-v2", "f2"), ("MO-Humanoid-v2", "f1"), ("MO-Walker2d-v2", "f1"),
@@ -25,13 +23,6 @@ def draw(ctx: Context) -> plt.Figure:
                                      if not ctx.only or t in ctx.only])
 
 
-GRID = "table6"  # the experiment whose runs the figure draws (reproduce.all reads it)
 TASKS = [t for t, _ in SELECTED]  # the tasks it draws: the only ones --only accepts
 
-
-def main(argv: Sequence[str] | None = None) -> int:
-    return fig_main("fig3", GRID, "Figure 3", draw, argv, tasks=TASKS)
-
-
-if __name__ == "__main__":
-    raise SystemExit(main())
+GRID, draw, main = figure("fig3", __name__, draw, tasks=TASKS)

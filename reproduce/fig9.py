@@ -9,7 +9,6 @@ with (``extra["seeding_iterations"]``).
 from __future__ import annotations
 
 import string
-from collections.abc import Sequence
 
 import matplotlib
 
@@ -18,8 +17,9 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from pbmorl.core.archive import nondominated_mask  # noqa: E402
+from reproduce.entry import go2_figure  # noqa: E402
 from reproduce.go2_experiments import get_go2_experiment  # noqa: E402
-from reproduce.go2_tables import Go2Context, go2_fig_main  # noqa: E402
+from reproduce.go2_tables import Go2Context  # noqa: E402
 
 EXPERIMENT = get_go2_experiment("fig9")
 PANELS = 10
@@ -57,9 +57,4 @@ def draw(ctx: Go2Context) -> plt.Figure:
     return fig
 
 
-def main(argv: Sequence[str] | None = None) -> int:
-    return go2_fig_main(EXPERIMENT, draw, argv)
-
-
-if __name__ == "__main__":
-    raise SystemExit(main())
+main = go2_figure(EXPERIMENT, draw, __name__)

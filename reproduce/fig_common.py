@@ -26,6 +26,8 @@ def fig_main(name: str, grid: str, what: str, draw: Callable[[Context], plt.Figu
     if tasks is not None:
         exp = dataclasses.replace(exp, name=name, tasks=tuple(t for t in exp.tasks if t in tasks))
     ctx = run_experiment(exp, argv, f"{what} (prog: reproduce.{name})")
+    if ctx.planned:
+        return 0
     fig = draw(ctx)
     b = ctx.budget
     fig.text(0.01, 0.005, ctx.command.replace(f"reproduce.{grid}", f"reproduce.{name}")

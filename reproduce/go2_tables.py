@@ -1,7 +1,7 @@
 """Go2 tables (1, 5, 13, 14, 15): run or load the grid, score the chosen policies, write outputs.
 
     python -m reproduce.table1 [--budget smoke|small|paper] [--seeds K] [--executor local|ray]
-                               [--workers N] [--address ADDR] [--no-run]
+                               [--workers N] [--address ADDR] [--no-run] [--plan [--cores N]]
 
 A row's policy is the one the run returns as chosen (``extra["chosen"]``): for PBMORL the EP member
 of highest utility for the run's simulated DM (:class:`pbmorl.core.go2_profiles.Go2ProfileDM`, the
@@ -37,9 +37,11 @@ from reproduce.cli import (
     parse_checked,
     retire_partial,
     run_or_load,
+    show_plan,
 )
 from reproduce.figures import save
 from reproduce.go2_experiments import Go2Experiment, Go2Row, go2_seeds
+from reproduce.plan import plan_runs
 from reproduce.runner import RECORD_ROOT, RunSpec
 
 __all__ = ["Go2Context", "run_go2", "per_seed", "summarise", "claims", "to_markdown",
@@ -61,6 +63,7 @@ class Go2Context:
     command: str
     total: int
     skipped: bool = False  # --only named other tasks: nothing ran, nothing is written
+    planned: bool = False  # --plan: the plan was printed, nothing ran or is written
     complete: bool = False  # every run finished (not --no-run): supersedes out/partial/
     runs: str = RECORD_ROOT  # the records folder used
     specs: dict[RunSpec, RunResult | None] = field(default_factory=dict)  # each run's record
@@ -112,6 +115,11 @@ def run_go2(exp: Go2Experiment, argv: Sequence[str] | None) -> Go2Context:
     words = list(sys.argv[1:] if argv is None else argv)
     command = " ".join(["python", "-m", f"reproduce.{exp.name}", *map(shlex.quote, words)])
     print(f"{exp.name}: {len(set(specs))} runs; {budget.summary()}", flush=True)
+    smoke = get_budget("smoke").with_protocol(budget.protocol)
+    planned = plan_runs([(row.label, spec, exp.spec(row, 0, smoke))
+                         for (row, _), spec in zip(cells, specs, strict=True)], args.runs)
+    if show_plan(exp.name, planned, args):
+        return Go2Context(exp, budget, seeds, {}, out, command, len(cells), planned=True)
     results = run_or_load(specs, args, command)
     done = {cell: r for cell, r in zip(cells, results, strict=True) if r is not None}
     whole = len(seeds) == go2_seeds(budget)
@@ -286,7 +294,7 @@ def write_go2_table(ctx: Go2Context) -> pd.DataFrame:
 def go2_table_main(exp: Go2Experiment, argv: Sequence[str] | None = None) -> int:
     """The ``main`` of a Go2 table module."""
     ctx = run_go2(exp, argv)
-    if not ctx.skipped:
+    if not (ctx.skipped or ctx.planned):
         write_go2_table(ctx)
     return 0
 
@@ -295,7 +303,7 @@ def go2_fig_main(exp: Go2Experiment, draw: Callable[[Go2Context], Any],
                  argv: Sequence[str] | None = None) -> int:
     """The ``main`` of a Go2 figure module: run (or load) its grid, draw, save with the command."""
     ctx = run_go2(exp, argv)
-    if ctx.skipped:
+    if ctx.skipped or ctx.planned:
         return 0
     fig = draw(ctx)
     fig.text(0.01, 0.005, f"{ctx.command}  |  budget {ctx.budget.name}, protocol "

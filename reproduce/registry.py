@@ -1,10 +1,14 @@
 """The algorithms the suite runs, the tasks each applies to, and the simulated decision makers.
 
-Names are spelt as the paper's tables print them. Which algorithm applies to which task follows
-the paper's tables (``../shared/paper/tables``): PGMORL and RA appear on the MuJoCo tasks only and
-MOIA on MMSD only (Table 7); PD-MORL on MuJoCo only (Table 8); the others on every task
-(Table 6). The task *kind* (``envs.task_spec(t).kind``) decides, so the mmsd-ref variant counts as
-MMSD. On the Go2 the paper runs PBMORL and scalarised PPO (Table 1), and PGMORL (Fig. 2C).
+:data:`ALGORITHMS` is the one name → class table; every fact about an algorithm (the task kinds
+it runs on, a-posteriori or not, whether it queries, how many policies it trains in parallel, its
+config class) is declared by its class (:class:`pbmorl.core.interface.AlgorithmBase`), and a peer
+is added by one :func:`register` line. Names are spelt as the paper's tables print them. Which
+algorithm applies to which task (the classes' ``task_kinds``) follows the paper's tables
+(``../shared/paper/tables``): PGMORL and RA appear on the MuJoCo tasks only and MOIA on MMSD only
+(Table 7); PD-MORL on MuJoCo only (Table 8); the others on every task (Table 6). The task *kind*
+(``envs.task_spec(t).kind``) decides, so the mmsd-ref variant counts as MMSD. On the Go2 the paper
+runs PBMORL and scalarised PPO (Table 1), and PGMORL (Fig. 2C).
 
 A preference is ``"f1"``, ``"f2"`` or ``"f3"``: a simulated DM preferring that objective
 (:func:`pbmorl.core.decision.prefers_objective`); or ``"fz1"``..``"fz3"``: the fuzzy DM of App. D.5,
@@ -16,6 +20,9 @@ and score the output set per preference. On the Go2 a preference is one of §4.1
 """
 
 from __future__ import annotations
+
+from dataclasses import fields
+from typing import Any
 
 import numpy as np
 
@@ -32,66 +39,52 @@ from baselines.scalarized_ppo import ScalarizedPPO
 from pbmorl.algorithm import PBMORL
 from pbmorl.core.decision import SimulatedDM, fuzzy_preference, prefers_objective
 from pbmorl.core.go2_profiles import GO2_PROFILES, Go2ProfileDM
-from pbmorl.core.weights import das_dennis
+from pbmorl.core.interface import AlgorithmBase
+from pbmorl.core.moppo import MOPPOConfig
 
-__all__ = ["ALGORITHMS", "TASK_KINDS", "A_POSTERIORI", "NO_PREFERENCE", "algorithm_class",
-           "applies", "tasks_for", "decision_maker", "check_run", "parallel_policies"]
+__all__ = ["ALGORITHMS", "NO_PREFERENCE", "register", "unregister", "algorithm_class",
+           "applies", "tasks_for", "decision_maker", "check_run", "parallel_policies",
+           "unknown_config_fields"]
 
-# name (as printed in the paper) -> class with ``name``, ``config_class`` and ``run``
-ALGORITHMS: dict[str, type] = {
-    "PBMORL": PBMORL,
-    "RA": RA,
-    "PGMORL": PGMORL,
-    "MORAL": MORAL,
-    "MOIA": MOIA,
-    "MOMPO": MOMPO,
-    "META-MORL": METAMORL,
-    "MORL-Adaptation": MORLAdaptation,
-    "PD-MORL": PDMORL,
-    "Scalarized-PPO": ScalarizedPPO,
-}
-
-# name -> task kinds it applies to (None: every task); from the paper's tables, see the docstring
-_TABLE6 = frozenset({"mujoco", "mmsd"})
-TASK_KINDS: dict[str, frozenset[str] | None] = {
-    "PBMORL": None,
-    "MORAL": _TABLE6,
-    "MOMPO": _TABLE6,
-    "META-MORL": _TABLE6,
-    "MORL-Adaptation": _TABLE6,
-    "RA": frozenset({"mujoco"}),
-    "PGMORL": frozenset({"mujoco", "go2"}),
-    "PD-MORL": frozenset({"mujoco"}),
-    "MOIA": frozenset({"mmsd"}),
-    "Scalarized-PPO": frozenset({"go2"}),
-}
-
-# methods whose output set does not depend on the decision maker
-A_POSTERIORI: frozenset[str] = frozenset({"RA", "PGMORL", "MOIA", "PD-MORL", "Scalarized-PPO"})
+# name (as printed in the paper) -> class; each class declares its own facts (task kinds,
+# a-posteriori, queries, parallel policies, config class: pbmorl.core.interface.AlgorithmBase)
+ALGORITHMS: dict[str, type[AlgorithmBase]] = {}
 NO_PREFERENCE = "none"
 FUZZY_MAIN, FUZZY_OTHERS = 0.7, 0.3  # App. D.5's fuzzy preference
 
 
-# methods that train K policies in parallel (a Das–Dennis grid of ``weight_divisions``, H = 5):
-# under the paper's protocol each is charged B, K × B in total (reproduce.budgets); META-MORL's K
-# is its meta-training tasks (``meta_tasks``, default the grid's count) and MOIA's its population,
-# counted as PBMORL's K on the task (baselines/moia.py)
-_PARALLEL = frozenset({"PBMORL", "RA", "PGMORL", "META-MORL", "MOIA"})
+def register(cls: type[AlgorithmBase]) -> type[AlgorithmBase]:
+    """Add ``cls`` to :data:`ALGORITHMS` under ``cls.name`` and return it (a decorator too).
+
+    Raises:
+        TypeError: ``cls`` is not an :class:`~pbmorl.core.interface.AlgorithmBase` subclass.
+        ValueError: another class is registered under that name.
+    """
+    if not (isinstance(cls, type) and issubclass(cls, AlgorithmBase)):
+        raise TypeError(f"only AlgorithmBase subclasses can be registered, got {cls!r}")
+    if ALGORITHMS.get(cls.name, cls) is not cls:
+        raise ValueError(f"{cls.name!r} is already registered "
+                         f"({ALGORITHMS[cls.name].__qualname__})")
+    ALGORITHMS[cls.name] = cls
+    return cls
 
 
-def parallel_policies(algorithm: str, task_id: str, config: dict | None = None) -> int:
-    """K, the policies ``algorithm`` trains in parallel on ``task_id`` with ``config`` (plain
-    overrides): the Das–Dennis count for the population methods, 1 for one-network methods."""
-    algorithm_class(algorithm)
-    if algorithm not in _PARALLEL:
-        return 1
-    config = config or {}
-    if algorithm == "META-MORL" and config.get("meta_tasks"):
-        return int(config["meta_tasks"])
-    return len(das_dennis(envs.task_spec(task_id).n_obj, int(config.get("weight_divisions", 5))))
+def unregister(name: str) -> None:
+    """Remove the class registered under ``name``.
+
+    Raises:
+        KeyError: none is.
+    """
+    algorithm_class(name)
+    del ALGORITHMS[name]
 
 
-def algorithm_class(name: str) -> type:
+for _cls in (PBMORL, RA, PGMORL, MORAL, MOIA, MOMPO, METAMORL, MORLAdaptation, PDMORL,
+             ScalarizedPPO):
+    register(_cls)
+
+
+def algorithm_class(name: str) -> type[AlgorithmBase]:
     """The class registered under ``name``.
 
     Raises:
@@ -103,12 +96,32 @@ def algorithm_class(name: str) -> type:
         raise KeyError(f"unknown algorithm {name!r}; known: {', '.join(ALGORITHMS)}") from None
 
 
+def parallel_policies(algorithm: str, task_id: str, config: dict | None = None) -> int:
+    """K, the policies ``algorithm`` trains in parallel on ``task_id`` with ``config`` (plain
+    overrides): its class's :meth:`~pbmorl.core.interface.AlgorithmBase.parallel_policies`
+    (the Das–Dennis count of ``weight_divisions`` for the population methods, META-MORL's
+    ``meta_tasks`` where set, 1 for one-network methods)."""
+    cls = algorithm_class(algorithm)
+    return cls.parallel_policies(envs.task_spec(task_id).n_obj, config) if cls.parallel else 1
+
+
 def applies(algorithm: str, task_id: str) -> bool:
-    """Whether ``algorithm`` runs on ``task_id`` in the paper's experiments."""
-    if algorithm not in TASK_KINDS:
-        raise KeyError(f"unknown algorithm {algorithm!r}; known: {', '.join(TASK_KINDS)}")
-    kinds = TASK_KINDS[algorithm]
-    return kinds is None or envs.task_spec(task_id).kind in kinds
+    """Whether ``algorithm`` runs on ``task_id`` in the paper's experiments (its class's
+    ``task_kinds`` hold the task's kind)."""
+    return algorithm_class(algorithm).applies_to(envs.task_spec(task_id).kind)
+
+
+def unknown_config_fields(algorithm: str, config: dict[str, Any]) -> list[str]:
+    """The keys of ``config`` (plain overrides) that ``algorithm``'s config class lacks, sorted;
+    a nested ``moppo`` dict's keys are checked against
+    :class:`~pbmorl.core.moppo.MOPPOConfig`'s fields and named ``moppo.<key>``."""
+    cls = algorithm_class(algorithm)
+    known = {f.name for f in fields(cls.config_class)}
+    unknown = [k for k in config if k not in known]
+    if cls.uses_moppo() and isinstance(config.get("moppo"), dict):
+        moppo = {f.name for f in fields(MOPPOConfig)}
+        unknown += [f"moppo.{k}" for k in config["moppo"] if k not in moppo]
+    return sorted(unknown)
 
 
 def tasks_for(algorithm: str) -> list[str]:
@@ -166,7 +179,8 @@ def check_run(algorithm: str, task_id: str, preference: str) -> None:
     if not applies(algorithm, task_id):
         raise ValueError(f"{algorithm} does not apply to {task_id} (kind {spec.kind!r}); it runs "
                          f"on: {', '.join(tasks_for(algorithm))}")
-    if preference == NO_PREFERENCE and algorithm not in A_POSTERIORI:
+    if preference == NO_PREFERENCE and not algorithm_class(algorithm).a_posteriori:
+        a_posteriori = sorted(n for n, c in ALGORITHMS.items() if c.a_posteriori)
         raise ValueError(f"{algorithm} needs a decision maker; preference {NO_PREFERENCE!r} is "
-                         f"only for {', '.join(sorted(A_POSTERIORI))}")
+                         f"only for {', '.join(a_posteriori)}")
     decision_maker(preference, spec.n_obj, spec.kind)

@@ -35,7 +35,6 @@ from collections import deque
 from collections.abc import Iterable, Sequence
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor
 from concurrent.futures import wait as wait_futures
-from dataclasses import fields, is_dataclass
 from typing import Any
 
 from tqdm import tqdm
@@ -79,8 +78,7 @@ def effective_config(spec: RunSpec, threads: int = 1) -> dict[str, Any]:
     """The config a run gets: ``spec.config`` with ``moppo.torch_threads`` = ``threads`` where the
     algorithm's config has a ``moppo`` part and the spec does not set it."""
     config = copy.deepcopy(spec.config)
-    cls = registry.algorithm_class(spec.algorithm).config_class
-    if is_dataclass(cls) and "moppo" in {f.name for f in fields(cls)}:
+    if registry.algorithm_class(spec.algorithm).uses_moppo():
         moppo = config.setdefault("moppo", {})
         if isinstance(moppo, dict):
             moppo.setdefault("torch_threads", threads)

@@ -1,19 +1,6 @@
 """Table 6 of the paper: `python -m reproduce.table6 [--budget smoke|small|paper] [--seeds K]
 [--executor local|ray] [--workers N] [--only TASK ...]` (see :mod:`reproduce.cli`)."""
 
-from __future__ import annotations
+from reproduce.entry import table
 
-from collections.abc import Sequence
-
-from reproduce.cli import table_main
-from reproduce.experiments import get_experiment
-
-EXPERIMENT = get_experiment("table6")
-
-
-def main(argv: Sequence[str] | None = None) -> int:
-    return table_main(EXPERIMENT, argv)
-
-
-if __name__ == "__main__":
-    raise SystemExit(main())
+EXPERIMENT, main = table("table6", __name__)

@@ -162,12 +162,6 @@ def rebuild(result: Any, arrays: Mapping[str, Any]) -> Any:
     return trainer
 
 
-def _acting(trainer: Any) -> Any:
-    from pbmorl.core.moppo.policy import Conditioned
-    return (Conditioned(trainer.policy, trainer.eval_conditions) if trainer.condition_dim
-            else trainer.policy)
-
-
 def _single_env(task_id: str, options: Mapping[str, Any], render: tuple[int, int] | None
                 ) -> Any:
     import gymnasium as gym
@@ -212,13 +206,11 @@ def run_episode(trainer: Any, task_id: str, options: Mapping[str, Any], seed: in
             except Exception as err:  # no GL platform
                 raise WatchError(f"{NO_GL} ({type(err).__name__}: {str(err)[:160]})") from None
             frames.append(np.asarray(first))
-        acting = _acting(trainer)
         total = np.zeros(spec.n_obj)
         t, done = 0, False
         while not done and (limit is None or t < limit):
-            z = trainer.obs_norm.normalize(np.asarray(obs, dtype=np.float64)[None, None],
-                                           update=False)
-            action = np.asarray(acting.mean_np(z)[0, 0], dtype=np.float64)
+            raw = np.asarray(obs, dtype=np.float64)[None, None]
+            action = np.asarray(trainer.act(raw)[0, 0], dtype=np.float64)
             obs, reward, terminated, truncated, _ = env.step(action)
             total += np.asarray(reward, dtype=np.float64)
             t += 1
@@ -406,7 +398,7 @@ def watch(args: argparse.Namespace) -> None:
     print(f"EP member {i} ({why}); trained on weight {_fmt(meta['weight'])}")
     trainer = rebuild(result, arrays)
     seed = args.seed if args.seed is not None else int(source.get("eval_seed",
-                                                                  trainer.evaluator.seed))
+                                                                  trainer.eval_seed))
     options = source.get("eval_env_options", {})
     ep = run_episode(trainer, result.task_id, options, seed, args.steps,
                      (args.width, args.height) if render else None, args.frames)
@@ -421,8 +413,8 @@ def watch(args: argparse.Namespace) -> None:
     print(f"max |episode - stored| = {float(np.abs(ep.objectives - stored_F).max()):.3g}")
     if args.reevaluate:
         ev = Evaluator(result.task_id, 1, episodes or (trainer.cfg.eval_episodes or 1),
-                       int(source.get("eval_seed", trainer.evaluator.seed)), options)
-        F, _ = ev.evaluate(_acting(trainer), trainer.obs_norm)
+                       int(source.get("eval_seed", trainer.eval_seed)), options)
+        F, _ = trainer.evaluate_on(ev)
         same = bool(np.array_equal(F[0], stored_F))
         print(f"re-evaluated (evaluation protocol): {_fmt(F[0])}; "
               f"{'equal to' if same else 'DIFFERS from'} the stored vector")

@@ -22,14 +22,13 @@ SMALL = MOPPOConfig(num_envs=2, num_steps=64, num_minibatches=4, update_epochs=1
 def test_meta_state_is_the_slot_mean_and_broadcast_copies_it():
     cfg = MOPPOConfig(num_envs=2, num_steps=32, num_minibatches=4, torch_threads=1)
     t = MOPPO("MO-Swimmer-v2", das_dennis(2, 5)[:3], cfg, total_iterations=2)
-    fresh = t.snapshot(0)
     t.step()
     flat = t.policy.flat.detach().double().numpy()
     state = _meta_state(t)
     mean_flat = np.concatenate([state[f"policy/{n}"].reshape(-1) for n in t.policy.offsets])
     np.testing.assert_allclose(mean_flat, flat.mean(axis=0))
     np.testing.assert_allclose(state["obs_rms/mean"], t.obs_norm.rms.mean.mean(axis=0))
-    _broadcast(t, state, fresh)
+    _broadcast(t, state)
     out = t.policy.flat.detach().double().numpy()
     np.testing.assert_allclose(out, np.tile(mean_flat, (3, 1)), rtol=1e-6)
     assert (t.optimizer.steps == 0).all()
@@ -42,7 +41,7 @@ def test_the_first_meta_step_starts_from_one_network():
     ref = MOPPO(task, np.array([[0.5, 0.5]]), SMALL, seed=seed)  # the same seed's slot 0
     one = ref.policy.flat.detach().double().numpy()[0]
     assert not np.allclose(t.policy.flat.detach().double().numpy().mean(axis=0), one)
-    _broadcast(t, _initial_state(t), t.snapshot(0))
+    _broadcast(t, _initial_state(t))
     np.testing.assert_array_equal(t.policy.flat.detach().double().numpy(),
                                   np.tile(one, (t.K, 1)))
     np.testing.assert_array_equal(t.obs_norm.rms.mean, np.tile(ref.obs_norm.rms.mean, (t.K, 1)))
@@ -58,10 +57,10 @@ def test_the_run_starts_meta_training_from_one_network(monkeypatch):
     first: list[dict] = []
     broadcast = meta_morl._broadcast
 
-    def spy(trainer, state, fresh):
+    def spy(trainer, state):
         if not first:
             first.append({key: value.copy() for key, value in state.items()})
-        broadcast(trainer, state, fresh)
+        broadcast(trainer, state)
 
     monkeypatch.setattr(meta_morl, "_broadcast", spy)
     moppo = {"num_envs": 2, "num_steps": 64, "num_minibatches": 4, "update_epochs": 1,
@@ -117,9 +116,10 @@ def test_adaptation_improves_the_preferred_utility(pref):
 
 def test_meta_morl_budget_errors():
     dm = SimulatedDM(prefers_objective(0))
-    with pytest.raises(ValueError, match="meta-steps"):
+    with pytest.raises(ValueError, match="smaller than one rollout .one meta-step"):
         METAMORL().run("MMSD-v1", Budget(1000), seed=0, decision_maker=dm, progress=False)
-    with pytest.raises(ValueError, match="meta-steps"):
+    # per task: one meta-step fits, and its 10,752 steps leave 1000 − 512 for fine-tuning
+    with pytest.raises(ValueError, match="one fine-tuning iteration: 512 steps.* 512 steps spent"):
         METAMORL().run("MMSD-v1", Budget(1000, per_task=True), seed=0, decision_maker=dm,
                        progress=False)
     with pytest.raises(ValueError, match="meta_share"):

@@ -48,7 +48,7 @@ def test_archive_hypervolume_grows_over_generations():
 def test_moia_rejects_mujoco_and_small_budgets():
     with pytest.raises(ValueError, match="not MMSD"):
         MOIA().run("MO-Swimmer-v2", Budget(10**6), seed=0, progress=False)
-    with pytest.raises(ValueError, match="below one initialisation"):
+    with pytest.raises(ValueError, match="smaller than one rollout"):
         MOIA().run("MMSD-v1", Budget(100), seed=0, progress=False)
     r = MOIA().run("MMSD-ref-v1", Budget(12 * 200 * 3), seed=1, progress=False)
     assert len(r.ep_objectives) > 0

@@ -38,7 +38,7 @@ def test_clone_copies_policy_normalisers_optimizer_and_weight():
 
 def test_clone_then_identical_training_data_gives_identical_updates():
     """Two slots holding the same state and fed the same batch end in the same state."""
-    from pbmorl.core.moppo.update import ppo_update
+    from pbmorl.core.moppo.update import TransitionBatch, ppo_update
     p = make(K=2)
     p.step()
     p.clone(0, 1)
@@ -62,7 +62,8 @@ def test_clone_then_identical_training_data_gives_identical_updates():
 
     torch.rand = rand_same
     try:
-        ppo_update(p.policy, p.optimizer, p.cfg, 1e-3, obs, act, lp, adv, ret, v, g)
+        ppo_update(p.policy, p.optimizer, p.cfg, 1e-3, TransitionBatch(obs, act, lp, adv, ret, v),
+                   g)
     finally:
         torch.rand = orig
     flat = p.policy.flat.detach().numpy()

@@ -11,7 +11,7 @@ from pbmorl.core.decision import SimulatedDM, prefers_objective
 from pbmorl.core.interface import Budget
 from pbmorl.core.moppo import MOPPO, MOPPOConfig
 from pbmorl.core.moppo.policy import Conditioned
-from pbmorl.core.moppo.update import ppo_update
+from pbmorl.core.moppo.update import ENVELOPE_WEIGHT, TransitionBatch, ppo_update
 
 TINY = MOPPOConfig(num_envs=2, num_steps=16, num_minibatches=1, update_epochs=1,
                    torch_threads=1)
@@ -31,21 +31,21 @@ def test_envelope_picks_the_candidate_with_the_largest_scalarised_value():
 
 def _trainer(seed=0):
     t = MOPPO("MO-Swimmer-v2", np.array([[0.5, 0.5]]), TINY, seed=seed, total_iterations=2,
-              condition_dim=2)
-    t.collector.keep_next_obs = True
-    t.conditions[0] = [[0.9, 0.1], [0.2, 0.8]]
+              condition_dim=2, keep_next_obs=True)
+    t.set_conditions(0, np.array([[0.9, 0.1], [0.2, 0.8]]))
     return t
 
 
 def test_envelope_target_equals_a_hand_computed_one_step_return():
     t = _trainer()
-    buf = t.collector.collect(Conditioned(t.policy, t.conditions), 16)
+    buf = t.collect_rollouts().buffer  # 16 steps
+    assert buf.next_obs is not None and buf.next_obs.shape == (16, 1, 2, t.obs_dim)
     cands = np.array([[1.0, 0.0], [0.0, 1.0], [0.5, 0.5]])
     cfg = t.cfg
     cfg_1 = type(cfg)(**{**cfg.__dict__, "gae_lambda": 0.0})  # λ = 0: the one-step target
     t.cfg = cfg_1
     _, ret, w_hat = envelope_targets(t, buf, cands)
-    std = t.ret_norm.std[0]
+    std = t.reward_scale[0]
     for step, copy in [(3, 0), (7, 1), (15, 1)]:
         s_next = buf.next_obs[step, 0, copy]
         w = t.conditions[0, copy]
@@ -72,8 +72,10 @@ def test_envelope_loss_mixes_scalar_and_vector_errors_by_beta():
     w_hat = torch.softmax(torch.randn(K, N, m, generator=g), -1)
     for beta in (0.0, 0.3, 1.0):
         t.policy.load_slot_state(0, t.policy.slot_state(0))  # unchanged parameters each time
-        stats = ppo_update(t.policy, t.optimizer, t.cfg, 0.0, obs, actions, old_lp, adv, ret,
-                           v.clone(), torch.Generator().manual_seed(0), envelope=(w_hat, beta))
+        batch = TransitionBatch(obs, actions, old_lp, adv, ret, v.clone(),
+                                {ENVELOPE_WEIGHT: w_hat})
+        stats = ppo_update(t.policy, t.optimizer, t.cfg, 0.0, batch,
+                           torch.Generator().manual_seed(0), envelope_beta=beta)
         vector = 0.5 * ((v - ret) ** 2).mean()
         scalar = 0.5 * (((v - ret) * w_hat).sum(-1) ** 2).mean()
         np.testing.assert_allclose(stats.value_loss[0], beta * scalar + (1 - beta) * vector,
@@ -89,7 +91,7 @@ def test_conditioning_reaches_the_networks_and_the_evaluation():
     with pytest.raises(ValueError, match="features"):
         Conditioned(t.policy, np.zeros((1, 1, 3))).mean_np(x)
     F1, _ = t.evaluate()
-    t.eval_conditions[0, 0] = [1.0, 0.0]
+    t.set_eval_condition(0, np.array([1.0, 0.0]))
     F2, _ = t.evaluate()
     assert not np.allclose(F1, F2)
     t.step()  # the update reads the conditioned inputs
@@ -104,7 +106,7 @@ def test_run_records_the_dm_weights_and_a_conditioned_front():
     assert r.status == "ok" and r.train_env_steps == 512 * 3 and len(r.points) == 3
     np.testing.assert_allclose(r.points[0].weight, [0.05 / 1.1, 1 / 1.1, 0.05 / 1.1])
     assert len(r.extra["final_front"]) == 21
-    with pytest.raises(ValueError, match="below one batch"):
+    with pytest.raises(ValueError, match="smaller than one rollout"):
         MORLAdaptation().run("MMSD-v1", Budget(100), 0, dm, progress=False)
     with pytest.raises(TypeError, match="unknown"):
         MORLAdaptation().run("MMSD-v1", Budget(1000), 0, dm, {"envelope": 1}, progress=False)

@@ -17,7 +17,7 @@ import warnings
 import pytest
 
 from baselines.mompo import MOMPO
-from pbmorl.core.interface import RunStoppedError
+from pbmorl.core.interface import AlgorithmBase, RunStoppedError
 from reproduce import registry, runner
 from reproduce.runner import GridError, RecordStore, RunSpec, execute, run_grid
 
@@ -76,7 +76,13 @@ def test_spec_identity_and_record_path():
 
 def test_registry():
     for name, cls in registry.ALGORITHMS.items():
-        assert cls.name == name and registry.TASK_KINDS.get(name, 0) != 0
+        assert cls.name == name and issubclass(cls, AlgorithmBase)
+    assert [n for n, c in registry.ALGORITHMS.items() if c.a_posteriori] == [
+        "RA", "PGMORL", "MOIA", "PD-MORL", "Scalarized-PPO"]
+    assert [n for n, c in registry.ALGORITHMS.items() if c.queries] == ["PBMORL", "MORAL"]
+    assert registry.parallel_policies("META-MORL", "MMSD-v1", {"meta_tasks": 4}) == 4
+    assert [registry.parallel_policies(n, "MMSD-v1") for n in ("PBMORL", "MOIA", "MOMPO")] == [
+        21, 21, 1]
     assert registry.tasks_for("MOIA") == ["MMSD-v1", "MMSD-ref-v1"]
     assert registry.tasks_for("RA") == list(registry.envs.MUJOCO_TASK_IDS)
     # PGMORL also runs on the Go2 (Fig. 2C); scalarised PPO only there

@@ -1,0 +1,309 @@
+"""What a grid costs before it runs (issue 21, item 5): ``python -m reproduce.<name> --plan``.
+
+The plan lists the grid's runs per column (K policies in parallel, the per-policy budget B, the
+training env steps each run spends under the budget's protocol, :attr:`RunSpec.total_env_steps`),
+counts the runs whose record is already present as done (they are loaded, not retrained), and
+estimates the wall time of the rest from a short speed check on this machine:
+
+- **Task speed**: one real MOPPO iteration (one slot, the grid's MOPPO settings for the task,
+  evaluation after it, as every MOPPO-based algorithm does) on each task of the pending runs:
+  env steps per second over training *and* evaluation steps, and the evaluation steps per
+  training step.
+- **Algorithm factor**: each algorithm of the pending runs runs once, for real
+  (:func:`reproduce.runner.execute`, no record written), as its column at the ``smoke`` budget on
+  the cheapest task of each task kind it has (``probe``). Its factor is the probe's wall time over
+  what plain MOPPO would take for the probe's training and evaluation steps on that task; its
+  evaluation share is the probe's evaluation steps per training step over MOPPO's there.
+
+A pending run on task t is then estimated as
+``factor × (train + eval) / rate_t`` with ``train`` its training env steps and
+``eval = train × share × eval-per-train_t`` (the algorithm's evaluation share moved to task t by
+MOPPO's). Early-terminating tasks evaluate untrained policies in the speed check, so a budget that
+trains them to walk evaluates longer episodes than estimated. Runs are scheduled longest-first
+over the workers (one core each): on this machine over ``--workers`` (default its usable CPUs),
+and with ``--cores N`` over an N-core Ray cluster too (Graham's LPT rule, makespan at most 4/3 of
+the optimum; Graham 1969, "Bounds on multiprocessing timing anomalies").
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+
+import envs
+from reproduce import registry
+from reproduce.store import RecordStore, RunSpec
+
+__all__ = ["PlannedRun", "ColumnCost", "Speed", "Probe", "SpeedCheck", "plan_runs",
+           "column_costs", "moppo_speed", "speed_check", "estimate_s", "schedule",
+           "format_plan", "brief"]
+
+CHECK_S = 10.0  # the speed check's time box (seconds); a probe started before it ends finishes
+
+
+@dataclass(frozen=True)
+class PlannedRun:
+    """One run of the grid: its column (or Go2 row) ``label``, its ``spec``, the same column at
+    the smoke budget (``probe``, what the speed check runs) and whether its record is present."""
+
+    label: str
+    spec: RunSpec
+    probe: RunSpec
+    done: bool = False
+
+
+@dataclass(frozen=True)
+class ColumnCost:
+    """A column's runs: how many, how many done, its K and B values and its training env steps
+    (all runs, and the runs still to train)."""
+
+    label: str
+    algorithm: str
+    runs: int
+    done: int
+    ks: tuple[int, ...]
+    bs: tuple[int, ...]
+    env_steps: int
+    pending_env_steps: int
+
+
+@dataclass(frozen=True)
+class Speed:
+    """One measured MOPPO iteration on ``task``: seconds, training and evaluation env steps."""
+
+    task: str
+    seconds: float
+    train_steps: int
+    eval_steps: int
+
+    @property
+    def rate(self) -> float:
+        """Env steps (training + evaluation) per second."""
+        return (self.train_steps + self.eval_steps) / max(self.seconds, 1e-9)
+
+    @property
+    def eval_per_train(self) -> float:
+        return self.eval_steps / max(self.train_steps, 1)
+
+
+@dataclass(frozen=True)
+class Probe:
+    """One real run of an algorithm (its smoke-budget spec) and what it cost."""
+
+    spec: RunSpec
+    seconds: float
+    train_steps: int
+    eval_steps: int
+
+
+@dataclass
+class SpeedCheck:
+    """The speed check's measurements: MOPPO per (task, MOPPO settings) and a probe per
+    (algorithm, task kind); ``seconds`` it took."""
+
+    speeds: dict[tuple[str, str], Speed] = field(default_factory=dict)
+    probes: dict[tuple[str, str], Probe] = field(default_factory=dict)
+    seconds: float = 0.0
+
+
+def plan_runs(items: Sequence[tuple[str, RunSpec, RunSpec]], root: str) -> list[PlannedRun]:
+    """The grid's unique runs (first label wins) from (label, spec, probe) triples, each marked
+    done when its record file is present under ``root``."""
+    store, seen = RecordStore(root), {}
+    for label, spec, probe in items:
+        if spec not in seen:
+            seen[spec] = PlannedRun(label, spec, probe, os.path.exists(store.path(spec)))
+    return list(seen.values())
+
+
+def column_costs(runs: Sequence[PlannedRun]) -> list[ColumnCost]:
+    """One :class:`ColumnCost` per label, in the grid's order."""
+    out: dict[str, list[PlannedRun]] = {}
+    for r in runs:
+        out.setdefault(r.label, []).append(r)
+    costs = []
+    for label, rs in out.items():
+        ks = sorted({registry.parallel_policies(r.spec.algorithm, r.spec.task_id, r.spec.config)
+                     for r in rs})
+        costs.append(ColumnCost(label, rs[0].spec.algorithm, len(rs), sum(r.done for r in rs),
+                                tuple(ks), tuple(sorted({r.spec.env_steps for r in rs})),
+                                sum(r.spec.total_env_steps for r in rs),
+                                sum(r.spec.total_env_steps for r in rs if not r.done)))
+    return costs
+
+
+def _moppo_of(spec: RunSpec, runs: Sequence[PlannedRun]) -> dict:
+    """The MOPPO settings a spec trains with: its own, else (MOIA, PD-MORL) another run's on
+    the same task, else the task defaults."""
+    if "moppo" in spec.config:
+        return dict(spec.config["moppo"])
+    for r in runs:
+        if r.spec.task_id == spec.task_id and "moppo" in r.spec.config:
+            return dict(r.spec.config["moppo"])
+    return {}
+
+
+def _key(task: str, moppo: dict) -> tuple[str, str]:
+    return task, json.dumps(moppo, sort_keys=True)
+
+
+def moppo_speed(task: str, moppo: dict, seed: int = 0) -> Speed:
+    """Time one MOPPO iteration (one slot on the first objective, training then evaluation) on
+    ``task`` with the MOPPO overrides ``moppo``; the trainer's construction is not timed."""
+    import numpy as np
+    import torch
+
+    from pbmorl.core.moppo import MOPPO, MOPPOConfig
+
+    m = envs.task_spec(task).n_obj
+    cfg = MOPPOConfig(**moppo).resolve(task)
+    before = torch.get_num_threads()
+    torch.set_num_threads(cfg.torch_threads or 1)
+    try:
+        trainer = MOPPO(task, np.eye(m)[:1], cfg, seed=seed, total_iterations=1)
+        t0 = time.perf_counter()
+        step = trainer.step()
+        seconds = time.perf_counter() - t0
+    finally:
+        torch.set_num_threads(before)
+    return Speed(task, seconds, int(trainer.steps_per_iteration), int(step.eval_env_steps))
+
+
+def _probe_tasks(runs: Sequence[PlannedRun], check: SpeedCheck) -> list[tuple[tuple[str, str],
+                                                                              RunSpec]]:
+    """Per (algorithm, task kind) of the pending runs: the probe spec on the kind's cheapest task
+    (fewest measured MOPPO seconds per training step, evaluation included). Every algorithm's
+    cheapest probe comes first, then the other kinds', each group cheapest first."""
+    best: dict[tuple[str, str], tuple[float, RunSpec]] = {}
+    for r in runs:
+        if r.done:
+            continue
+        speed = check.speeds[_key(r.spec.task_id, _moppo_of(r.spec, runs))]
+        cost = (1.0 + speed.eval_per_train) / speed.rate
+        key = (r.spec.algorithm, envs.task_spec(r.spec.task_id).kind)
+        if key not in best or cost < best[key][0]:
+            best[key] = (cost, r.probe)
+    order = sorted(best, key=lambda k: best[k][0])
+    first = {k[0]: k for k in reversed(order)}  # each algorithm's cheapest pair
+    ranked = [k for k in order if first[k[0]] == k] + [k for k in order if first[k[0]] != k]
+    return [(k, best[k][1]) for k in ranked]
+
+
+def speed_check(runs: Sequence[PlannedRun], seconds: float = CHECK_S) -> SpeedCheck:
+    """Measure MOPPO on every task of the pending runs, then probe each (algorithm, task kind),
+    fastest first, until ``seconds`` have passed (an unprobed pair borrows its algorithm's other
+    probe, else factor 1)."""
+    from reproduce.runner import execute
+
+    t0, check = time.perf_counter(), SpeedCheck()
+    pending = [r for r in runs if not r.done]
+    for r in pending + [_as_planned(r) for r in pending]:
+        key = _key(r.spec.task_id, _moppo_of(r.spec, runs))
+        if key not in check.speeds:
+            check.speeds[key] = moppo_speed(key[0], json.loads(key[1]))
+    for key, spec in _probe_tasks(runs, check):
+        if time.perf_counter() - t0 > seconds:
+            break
+        t1 = time.perf_counter()
+        result = execute(spec)
+        check.probes[key] = Probe(spec, time.perf_counter() - t1, int(result.train_env_steps),
+                                  int(result.eval_env_steps))
+    check.seconds = time.perf_counter() - t0
+    return check
+
+
+def _as_planned(run: PlannedRun) -> PlannedRun:
+    """The probe of ``run`` as a planned run of its own (its MOPPO settings are measured too)."""
+    return PlannedRun(run.label, run.probe, run.probe)
+
+
+def _factor(probe: Probe | None, check: SpeedCheck, runs: Sequence[PlannedRun]
+            ) -> tuple[float, float]:
+    """(wall-time factor, evaluation share) of a probe against plain MOPPO on its task."""
+    if probe is None:
+        return 1.0, 1.0
+    speed = check.speeds[_key(probe.spec.task_id, _moppo_of(probe.spec, runs))]
+    share = (probe.eval_steps / max(probe.train_steps, 1)) / max(speed.eval_per_train, 1e-9)
+    moppo_s = (probe.train_steps + probe.eval_steps) / speed.rate
+    return probe.seconds / max(moppo_s, 1e-9), share
+
+
+def estimate_s(run: PlannedRun, check: SpeedCheck, runs: Sequence[PlannedRun]) -> float:
+    """The estimated wall seconds of ``run`` on one core (module docstring); 0 when done."""
+    if run.done:
+        return 0.0
+    spec = run.spec
+    kind = envs.task_spec(spec.task_id).kind
+    probe = check.probes.get((spec.algorithm, kind)) or next(
+        (p for (a, _), p in check.probes.items() if a == spec.algorithm), None)
+    factor, share = _factor(probe, check, runs)
+    speed = check.speeds[_key(spec.task_id, _moppo_of(spec, runs))]
+    train = spec.total_env_steps
+    evals = train * share * speed.eval_per_train
+    return factor * (train + evals) / speed.rate
+
+
+def schedule(durations: Sequence[float], cores: int) -> tuple[float, list[list[int]]]:
+    """Longest-first (LPT) over ``cores`` workers: each job, longest first (ties in input order),
+    goes to the worker that frees first (lowest index on ties). Returns the makespan and each
+    worker's job indices.
+
+    Raises:
+        ValueError: ``cores`` below 1.
+    """
+    if cores < 1:
+        raise ValueError(f"cores must be >= 1, got {cores}")
+    loads, jobs = [0.0] * cores, [[] for _ in range(cores)]
+    for i in sorted(range(len(durations)), key=lambda j: -durations[j]):
+        w = min(range(cores), key=lambda c: loads[c])
+        loads[w] += durations[i]
+        jobs[w].append(i)
+    return max(loads), jobs
+
+
+def _hms(s: float) -> str:
+    s = int(round(s))
+    return f"{s // 3600}:{s % 3600 // 60:02d}:{s % 60:02d}"
+
+
+def brief(name: str, runs: Sequence[PlannedRun]) -> str:
+    """The short block printed before a grid starts: runs, done, env steps per column."""
+    lines = [f"{name} plan: {len(runs)} runs, {sum(r.done for r in runs)} done (records "
+             f"present, loaded), {sum(not r.done for r in runs)} to train"]
+    for c in column_costs(runs):
+        ks = "/".join(map(str, c.ks))
+        bs = "/".join(f"{b:,}" for b in c.bs)
+        lines.append(f"  {c.label}: {c.runs} runs ({c.done} done), K = {ks}, B = {bs}, "
+                     f"{c.env_steps:,} training env steps ({c.pending_env_steps:,} to train)")
+    return "\n".join(lines)
+
+
+def format_plan(name: str, runs: Sequence[PlannedRun], check: SpeedCheck, workers: int,
+                cores: int | None = None) -> str:
+    """The whole plan: :func:`brief`, each column's estimated core time, the speed check's
+    measurements, and the estimated wall time over ``workers`` here and ``cores`` on Ray."""
+    est = [estimate_s(r, check, runs) for r in runs]
+    lines = [brief(name, runs), f"speed check ({check.seconds:.1f} s on this machine):"]
+    for (task, _), s in sorted(check.speeds.items()):
+        lines.append(f"  MOPPO {task}: {s.rate:,.0f} env steps/s (training + evaluation), "
+                     f"{s.eval_per_train:.2f} evaluation steps per training step")
+    for (alg, kind), p in sorted(check.probes.items()):
+        factor, share = _factor(p, check, runs)
+        lines.append(f"  {alg} ({kind}, probed on {p.spec.task_id}): {p.seconds:.1f} s, "
+                     f"×{factor:.2f} MOPPO's time, ×{share:.2f} its evaluation share")
+    per: dict[str, float] = {}
+    for r, e in zip(runs, est, strict=True):
+        per[r.label] = per.get(r.label, 0.0) + e
+    lines.append("estimated core time per column: "
+                 + "; ".join(f"{k} {_hms(v)}" for k, v in per.items()))
+    here, _ = schedule(est, workers)
+    lines.append(f"estimated wall time on this machine ({workers} worker(s)): {_hms(here)} "
+                 f"(total core time {_hms(sum(est))})")
+    if cores is not None:
+        ray, _ = schedule(est, cores)
+        lines.append(f"estimated wall time on a {cores}-core Ray cluster (one core a run, "
+                     f"longest first): {_hms(ray)}")
+    return "\n".join(lines)

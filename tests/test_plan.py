@@ -1,0 +1,126 @@
+"""``--plan`` (reproduce.plan, issue 21 item 5): its counts against an independent count of the
+grid, the longest-first schedule against a hand-worked example, and the CLI's behaviour (exit 0,
+no records written, a bad ``--cores`` refused)."""
+
+from __future__ import annotations
+
+import io
+from contextlib import redirect_stderr
+
+import pytest
+
+import envs
+from pbmorl.core.weights import das_dennis
+from reproduce import plan as plan_mod
+from reproduce import table6, table7
+from reproduce.budgets import get_budget
+from reproduce.plan import PlannedRun, Probe, Speed, SpeedCheck, column_costs, plan_runs, schedule
+
+
+def _items(exp, budget):
+    smoke = get_budget("smoke").with_protocol(budget.protocol)
+    return [(c.label, exp.spec(t, c, p, s, budget), exp.spec(t, c, p, 0, smoke))
+            for t, c in exp.cells() for p in exp.preferences(t) for s in range(budget.seeds)]
+
+
+def _k(task: str) -> int:  # Das–Dennis with H = 5: 6 weights for m = 2, 21 for m = 3
+    return len(das_dennis(envs.task_spec(task).n_obj, 5))
+
+
+@pytest.mark.parametrize("protocol", ["paper", "equal-compute"])
+def test_run_count_and_env_steps_match_an_independent_count(protocol, tmp_path):
+    budget = get_budget("small").with_protocol(protocol)
+    exp = table7.EXPERIMENT
+    runs = plan_runs(_items(exp, budget), str(tmp_path))
+    costs = {c.label: c for c in column_costs(runs)}
+    seeds = budget.seeds
+    # PBMORL: every preference of every task; a-posteriori peers once per task and seed
+    pb_tasks = exp.tasks
+    assert costs["PBMORL"].runs == sum(envs.task_spec(t).n_obj for t in pb_tasks) * seeds
+    expected = sum(envs.task_spec(t).n_obj * seeds * budget.steps(t)
+                   * (_k(t) if protocol == "paper" else 1) for t in pb_tasks)
+    assert costs["PBMORL"].env_steps == expected
+    mujoco = [t for t in exp.tasks if envs.task_spec(t).kind == "mujoco"]
+    assert costs["RA"].runs == len(mujoco) * seeds
+    assert costs["RA"].env_steps == sum(seeds * budget.steps(t) * (_k(t) if protocol == "paper"
+                                                                   else 1) for t in mujoco)
+    assert costs["MOIA"].runs == seeds  # MMSD only
+    assert len(runs) == sum(c.runs for c in costs.values())
+    assert all(c.done == 0 and c.pending_env_steps == c.env_steps for c in costs.values())
+
+
+def test_present_records_count_as_done(tmp_path):
+    budget = get_budget("smoke")
+    runs = plan_runs(_items(table6.EXPERIMENT, budget), str(tmp_path))
+    path = tmp_path / runs[0].spec.record_path(str(tmp_path)).removeprefix(str(tmp_path) + "/")
+    path.parent.mkdir(parents=True)
+    path.write_text("{}")
+    again = plan_runs(_items(table6.EXPERIMENT, budget), str(tmp_path))
+    assert [r.done for r in again] == [True] + [False] * (len(again) - 1)
+    first = column_costs(again)[0]
+    assert first.done == 1
+    assert first.pending_env_steps == first.env_steps - runs[0].spec.total_env_steps
+
+
+def test_longest_first_schedule_by_hand():
+    # jobs 7, 5, 4, 3, 3, 2 on 2 workers, longest first, each to the worker free first:
+    # 7 → w0 (7); 5 → w1 (5); 4 → w1 (9); 3 → w0 (10); 3 → w1 (12); 2 → w0 (12): makespan 12
+    makespan, jobs = schedule([3, 7, 2, 5, 4, 3], 2)
+    assert makespan == 12
+    assert jobs == [[1, 0, 2], [3, 4, 5]]
+    assert schedule([3, 7, 2], 64)[0] == 7  # more cores than runs: the longest run
+    assert schedule([], 4)[0] == 0
+    with pytest.raises(ValueError, match="cores must be >= 1"):
+        schedule([1.0], 0)
+
+
+def test_estimate_scales_with_measured_speeds(tmp_path):
+    """A run is its probe's factor × (train + eval) / the task's rate, eval moved by MOPPO's."""
+    budget = get_budget("small")
+    items = [i for i in _items(table6.EXPERIMENT, budget)
+             if i[1].algorithm == "MOMPO" and i[1].task_id in ("MO-Swimmer-v2", "MO-Ant-v2")]
+    runs = plan_runs(items, str(tmp_path))
+    swim = next(r for r in runs if r.spec.task_id == "MO-Swimmer-v2")
+    ant = next(r for r in runs if r.spec.task_id == "MO-Ant-v2")
+    check = SpeedCheck()
+    for r in runs + [PlannedRun(r.label, r.probe, r.probe) for r in runs]:
+        rate = 1000.0 if r.spec.task_id == "MO-Swimmer-v2" else 250.0
+        per = 1.0 if r.spec.task_id == "MO-Swimmer-v2" else 3.0
+        key = plan_mod._key(r.spec.task_id, plan_mod._moppo_of(r.spec, runs))
+        check.speeds[key] = Speed(r.spec.task_id, 100 * (1 + per) / rate, 100, int(100 * per))
+    # the probe (on Swimmer) took twice MOPPO's time and evaluated twice MOPPO's share
+    probe_s = 2 * (1000 + 2000) / 1000.0
+    check.probes[("MOMPO", "mujoco")] = Probe(swim.probe, probe_s, 1000, 2000)
+    train = swim.spec.total_env_steps
+    assert plan_mod.estimate_s(swim, check, runs) == pytest.approx(2 * (train + 2 * train) / 1000)
+    assert plan_mod.estimate_s(ant, check, runs) == pytest.approx(
+        2 * (train + train * 2 * 3) / 250)
+    assert plan_mod.estimate_s(PlannedRun(swim.label, swim.spec, swim.probe, True), check,
+                               runs) == 0.0
+
+
+def test_plan_exits_zero_and_writes_nothing(tmp_path, capsys, monkeypatch):
+    def no_training(*_a, **_k):
+        raise AssertionError("--plan trained a grid")
+
+    monkeypatch.setattr("reproduce.cli.run_or_load", no_training)
+    runs, out = tmp_path / "runs", tmp_path / "out"
+    code = table6.main(["--budget", "smoke", "--only", "MMSD-v1", "--plan", "--cores", "4",
+                        "--runs", str(runs), "--out", str(out)])
+    assert code == 0
+    printed = capsys.readouterr().out
+    assert "table6 plan: 15 runs, 0 done" in printed
+    assert "estimated wall time on this machine" in printed
+    assert "estimated wall time on a 4-core Ray cluster" in printed
+    assert not runs.exists() and not out.exists()
+
+
+@pytest.mark.parametrize(("argv", "message"), [
+    (["--plan", "--cores", "0"], "--cores must be >= 1 (the Ray cluster's cores), got 0"),
+    (["--cores", "8"], "--cores goes with --plan"),
+])
+def test_bad_cores_is_refused(argv, message):
+    with pytest.raises(SystemExit) as exit_info, redirect_stderr(io.StringIO()) as err:
+        table6.main(["--budget", "smoke", *argv])
+    assert exit_info.value.code == 2
+    assert message in err.getvalue()
