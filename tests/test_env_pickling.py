@@ -51,3 +51,19 @@ def test_the_restored_batch_keeps_solver_warm_starts():
     np.testing.assert_array_equal(copy.batch.bind("qacc_warmstart"),
                                   env.batch.bind("qacc_warmstart"))
     assert np.abs(env.batch.bind("qacc_warmstart")).sum() > 0  # the check is not vacuous
+
+
+@pytest.mark.parametrize("task", ["MO-Swimmer-v2", "MMSD-v1"])
+def test_a_pickled_trainer_continues_as_the_original(task):
+    from pbmorl.core.moppo import MOPPO, MOPPOConfig
+    cfg = MOPPOConfig(num_envs=2, num_steps=64, num_minibatches=4, update_epochs=2,
+                      torch_threads=1)
+    weights = np.eye(envs.task_spec(task).n_obj)
+    trainer = MOPPO(task, weights, cfg, seed=3, total_iterations=5)
+    trainer.step()
+    copy = pickle.loads(pickle.dumps(trainer))
+    for _ in range(3):
+        a, b = trainer.step(), copy.step()
+        np.testing.assert_array_equal(a.objectives, b.objectives)
+    for key, value in trainer.snapshot(0).items():
+        np.testing.assert_array_equal(value, copy.snapshot(0)[key])

@@ -66,6 +66,12 @@ class PolicyPopulation(torch.nn.Module):
         for k in range(K):
             self.reinitialize(k, generator)
 
+    def __setstate__(self, state: dict) -> None:
+        """Unpickled (a checkpoint): the numpy alias of the parameters is made again, since
+        pickling copies it apart from ``flat``."""
+        super().__setstate__(state)
+        self._np = self.flat.detach().numpy()
+
     def view(self, name: str) -> torch.Tensor:
         """Layer ``name`` of all slots as a (K, ...) view of the flat parameter (autograd-aware)."""
         lo, hi = self.offsets[name]

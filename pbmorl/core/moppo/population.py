@@ -162,7 +162,7 @@ class MOPPO(SlotState):
         self.dtype = torch.float32 if self.cfg.dtype == "float32" else torch.float64
         self.generator = torch.Generator().manual_seed(int(seed))
         options = dict(env_options or {})
-        if self.spec.kind in ("mujoco", "go2") and nthread is not None:
+        if self.spec.mujoco_physics and nthread is not None:
             options["nthread"] = nthread
         n = self.cfg.num_envs
         assert n is not None and self.cfg.gamma is not None
