@@ -44,6 +44,7 @@ import numpy as np
 import envs
 from pbmorl.consult import PreferenceData, random_pair, select_pair
 from pbmorl.core.archive import prune_by_utility
+from pbmorl.core.checkpoint import Checkpoint
 from pbmorl.core.decision import QueryContext, ask, wants_context
 from pbmorl.core.interface import AlgorithmBase, Budget, RunResult
 from pbmorl.core.moppo import MOPPO, MOPPOConfig, WithMOPPO
@@ -218,6 +219,19 @@ class _Run:
     snapshots: dict[tuple[float, ...], dict] = field(default_factory=dict)
     measured: dict[tuple[float, ...], dict] = field(default_factory=dict)
     keep_policy: Any = None  # the recorder's slot snapshots (EP policies)
+    next_round: int = 0  # the loop position a checkpoint resumes from
+
+    def __getstate__(self) -> dict[str, Any]:  # a checkpoint: the bar and closure are remade
+        return {k: v for k, v in self.__dict__.items() if k not in ("bar", "keep_policy")}
+
+    def resumed(self, progress: bool) -> _Run:
+        """After loading from a checkpoint: a progress bar from where the run is, and the
+        recorder's snapshot function over the restored trainer."""
+        self.bar = progress_bar(self.plan.iterations,
+                                f"PBMORL {self.task_id} seed {self.rec.seed}", progress)
+        self.bar.update(self.it)
+        self.keep_policy = slot_snapshots(self.trainer, self.cfg.env_options)
+        return self
 
 
 class PBMORL(AlgorithmBase):
@@ -227,21 +241,39 @@ class PBMORL(AlgorithmBase):
     config_class = PBMORLConfig
     queries = True
     parallel = True
+    checkpoints = True
 
     def run(self, task_id: str, budget: Budget, seed: int, decision_maker: Any = None,
-            config: PBMORLConfig | dict | None = None, progress: bool = True) -> RunResult:
+            config: PBMORLConfig | dict | None = None, progress: bool = True,
+            checkpoint: Checkpoint | None = None) -> RunResult:
+        """One run; with ``checkpoint`` the state is saved after seeding and after rounds
+        (:mod:`pbmorl.core.checkpoint`) and a run that finds one resumes from it, with the
+        checkpoint's copy of the (simulated) decision maker. A context-aware DM (the browser
+        page) is never checkpointed: its session replays instead."""
         cfg = PBMORLConfig.coerce(config)
         cfg.validate()
         if decision_maker is None:
             raise ValueError("PBMORL needs a decision maker "
                              "(e.g. pbmorl.core.decision.SimulatedDM)")
-        st = self._setup(task_id, budget, seed, decision_maker, cfg, progress)
+        if checkpoint is not None and wants_context(decision_maker):
+            checkpoint = None
+        st = checkpoint.load() if checkpoint is not None else None
+        if st is not None:
+            st = st.resumed(progress)
+        else:
+            st = self._setup(task_id, budget, seed, decision_maker, cfg, progress)
         with stops_keep_partial(st.rec, st.bar):
-            self._seed(st)
-            for r, n_iters in enumerate(st.plan.round_iters):
-                self._round(st, r, n_iters)
+            if st.it < st.plan.seeding:
+                self._seed(st)
+                if checkpoint is not None:
+                    checkpoint.maybe_save(st)
+            for r in range(st.next_round, len(st.plan.round_iters)):
+                self._round(st, r, st.plan.round_iters[r])
+                st.next_round = r + 1
+                if checkpoint is not None:
+                    checkpoint.maybe_save(st)
             if st.with_context:  # the end: the EP as it stands, no pair
-                decision_maker.receive_context(self._context(st, None))
+                st.decision_maker.receive_context(self._context(st, None))
         return st.rec.result()
 
     def _setup(self, task_id: str, budget: Budget, seed: int, decision_maker: Any,

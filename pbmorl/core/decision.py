@@ -22,8 +22,8 @@ from typing import IO, Any, Protocol, runtime_checkable
 import numpy as np
 
 __all__ = ["Answer", "DecisionMaker", "SimulatedDM", "ConsoleDM", "DecisionMakerStopped",
-           "prefers_objective", "fuzzy_preference", "ask", "a_priori_weights", "QueryContext",
-           "wants_context"]
+           "prefers_objective", "fuzzy_preference", "ObjectiveUtility", "LinearUtility", "ask",
+           "a_priori_weights", "QueryContext", "wants_context"]
 
 
 class Answer(IntEnum):
@@ -107,26 +107,44 @@ def ask(dm: DecisionMaker, F1: np.ndarray, F2: np.ndarray) -> Answer:
                     "(BETTER, WORSE or INDIFFERENT)")
 
 
-def prefers_objective(i: int) -> Callable[[np.ndarray], np.ndarray]:
+class ObjectiveUtility:
+    """u(F) = F_i: the DM who prefers objective i (golden hyperplane f_i = g, App. C.5).
+
+    A class rather than a closure so that a simulated DM pickles (run checkpoints).
+    ``linear_weights`` (the index i: e_i) is read by :func:`a_priori_weights`."""
+
+    def __init__(self, i: int) -> None:
+        self.i = int(i)
+        self.linear_weights = self.i
+        self.__name__ = f"prefers_f{self.i + 1}"
+
+    def __call__(self, F: np.ndarray) -> np.ndarray:
+        return np.asarray(F, dtype=np.float64)[..., self.i]
+
+
+class LinearUtility:
+    """u(F) = w·F (a fuzzy preference, App. D.5); picklable, ``linear_weights`` = w."""
+
+    def __init__(self, weights: np.ndarray) -> None:
+        w = np.asarray(weights, dtype=np.float64)
+        if w.ndim != 1 or (w < 0).any() or not np.isclose(w.sum(), 1.0):
+            raise ValueError(f"fuzzy preference weights must be non-negative and sum to 1, "
+                             f"got {w}")
+        self.linear_weights = w.copy()
+        self.__name__ = f"fuzzy_{'_'.join(f'{x:g}' for x in w)}"
+
+    def __call__(self, F: np.ndarray) -> np.ndarray:
+        return np.asarray(F, dtype=np.float64) @ self.linear_weights
+
+
+def prefers_objective(i: int) -> ObjectiveUtility:
     """Utility u(F) = F_i: the DM who prefers objective i (golden hyperplane f_i = g, App. C.5)."""
-    def utility(F: np.ndarray) -> np.ndarray:
-        return np.asarray(F, dtype=np.float64)[..., i]
-    utility.__name__ = f"prefers_f{i + 1}"
-    utility.linear_weights = i  # type: ignore[attr-defined]  (e_i, read by a_priori_weights)
-    return utility
+    return ObjectiveUtility(i)
 
 
-def fuzzy_preference(weights: np.ndarray) -> Callable[[np.ndarray], np.ndarray]:
+def fuzzy_preference(weights: np.ndarray) -> LinearUtility:
     """Utility u(F) = w·F, e.g. w = (0.7, 0.3): the fuzzy preferences of App. D.5."""
-    w = np.asarray(weights, dtype=np.float64)
-    if w.ndim != 1 or (w < 0).any() or not np.isclose(w.sum(), 1.0):
-        raise ValueError(f"fuzzy preference weights must be non-negative and sum to 1, got {w}")
-
-    def utility(F: np.ndarray) -> np.ndarray:
-        return np.asarray(F, dtype=np.float64) @ w
-    utility.__name__ = f"fuzzy_{'_'.join(f'{x:g}' for x in w)}"
-    utility.linear_weights = w.copy()  # type: ignore[attr-defined]
-    return utility
+    return LinearUtility(weights)
 
 
 class SimulatedDM:

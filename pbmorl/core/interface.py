@@ -201,6 +201,9 @@ class AlgorithmBase:
         parallel: it trains K policies in parallel, K the Das–Dennis count of its
             ``weight_divisions`` (H = 5: 6 for m = 2, 21 for m = 3); under the paper's protocol
             each is charged the per-policy budget.
+        checkpoints: its ``run`` takes ``checkpoint=`` (a :class:`~pbmorl.core.checkpoint.
+            Checkpoint`): it saves its state at the end of units of work and resumes from a
+            saved one, giving the record an uninterrupted run gives.
     """
 
     name: ClassVar[str]
@@ -209,6 +212,7 @@ class AlgorithmBase:
     a_posteriori: ClassVar[bool] = False
     queries: ClassVar[bool] = False
     parallel: ClassVar[bool] = False
+    checkpoints: ClassVar[bool] = False
 
     def __init_subclass__(cls, **kwargs: Any) -> None:
         super().__init_subclass__(**kwargs)
@@ -222,7 +226,7 @@ class AlgorithmBase:
                                       and all(isinstance(k, str) for k in kinds)):
             raise TypeError(f"{cls.__qualname__}.task_kinds must be None or a non-empty "
                             f"frozenset of str, got {kinds!r}")
-        for flag in ("a_posteriori", "queries", "parallel"):
+        for flag in ("a_posteriori", "queries", "parallel", "checkpoints"):
             if not isinstance(getattr(cls, flag), bool):
                 raise TypeError(f"{cls.__qualname__}.{flag} must be a bool")
         if not callable(getattr(cls, "run", None)):

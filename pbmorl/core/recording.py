@@ -119,6 +119,15 @@ class RunRecorder:
         self.eval_env_steps = 0
         self._t0 = time.perf_counter()
 
+    def __getstate__(self) -> dict[str, Any]:  # a checkpoint: the clock becomes time spent
+        state = dict(self.__dict__)
+        state["_t0"] = time.perf_counter() - self._t0
+        return state
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        self.__dict__.update(state)
+        self._t0 = time.perf_counter() - state["_t0"]  # wall time goes on from what was spent
+
     def record(self, objectives: np.ndarray, weights: np.ndarray, iteration: int,
                eval_env_steps: int, offer: bool = True,
                tags: list[dict] | None = None,
