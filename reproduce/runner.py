@@ -30,6 +30,7 @@ from __future__ import annotations
 import copy
 import multiprocessing as mp
 import os
+import sys
 import time
 from collections import deque
 from collections.abc import Iterable, Sequence
@@ -41,6 +42,7 @@ from tqdm import tqdm
 
 import envs
 from envs.batched import default_threads
+from pbmorl.core.checkpoint import Checkpoint
 from pbmorl.core.interface import RunResult, RunStoppedError
 from reproduce import registry
 from reproduce.store import RECORD_ROOT, RecordStore, RunSpec
@@ -85,8 +87,18 @@ def effective_config(spec: RunSpec, threads: int = 1) -> dict[str, Any]:
     return config
 
 
-def execute(spec: RunSpec, threads: int = 1) -> RunResult:
+CHECKPOINT_EVERY_S = 300.0  # seconds between a run's checkpoints ("every few minutes")
+CHECKPOINT_ENV = "PBMORL_CHECKPOINT_EVERY_S"  # overrides it (0: after every unit of work)
+
+
+def execute(spec: RunSpec, threads: int = 1, checkpoint: str | None = None,
+            checkpoint_every_s: float | None = None) -> RunResult:
     """Run ``spec`` here with ``threads`` torch/BLAS threads (restored afterwards), no progress.
+
+    With ``checkpoint`` (a file path; the grid gives each run one beside its record) an
+    algorithm that declares ``checkpoints`` saves its state there every ``checkpoint_every_s``
+    seconds (default :data:`CHECKPOINT_EVERY_S`, or the :data:`CHECKPOINT_ENV` variable) and a
+    run that finds one resumes from it (:mod:`pbmorl.core.checkpoint`).
 
     Returns the result (status ``"ok"`` or ``"diverged"``) with the spec in ``extra``.
 
@@ -101,12 +113,17 @@ def execute(spec: RunSpec, threads: int = 1) -> RunResult:
     task = envs.task_spec(spec.task_id)
     dm = registry.decision_maker(spec.preference, task.n_obj, task.kind)
     config = effective_config(spec, threads)
+    kwargs: dict[str, Any] = {}
+    if checkpoint is not None and cls.checkpoints:
+        every = (float(os.environ.get(CHECKPOINT_ENV, CHECKPOINT_EVERY_S))
+                 if checkpoint_every_s is None else checkpoint_every_s)
+        kwargs["checkpoint"] = _checkpoint(spec, checkpoint, every)
     before = torch.get_num_threads()
     try:
         torch.set_num_threads(threads)
         with threadpool_limits(limits=threads):
             result = cls().run(spec.task_id, spec.run_budget, spec.seed,
-                               decision_maker=dm, config=config, progress=False)
+                               decision_maker=dm, config=config, progress=False, **kwargs)
     except RunStoppedError as err:
         if err.result.status != "diverged":
             raise RunInterrupted(f"{spec.label()}: {err}") from None
@@ -119,6 +136,15 @@ def execute(spec: RunSpec, threads: int = 1) -> RunResult:
     result.extra["run_spec"] = spec.to_dict()
     result.extra["run_spec_hash"] = spec.spec_hash
     return result
+
+
+def _checkpoint(spec: RunSpec, path: str, every_s: float) -> Checkpoint:
+    """The run's checkpoint at ``path``, named by its spec; says so when it resumes."""
+    def announce(message: str) -> None:
+        print(f"{spec.label()}: {message}", file=sys.stderr, flush=True)
+
+    return Checkpoint(path, {"spec": spec.to_dict(), "hash": spec.spec_hash}, every_s,
+                      announce=announce)
 
 
 # ---------------------------------------------------------------------------- executors
@@ -188,10 +214,10 @@ _CHECK_S = 0.5  # seconds between the scheduler's checks for a requested stop
 class _InProcess:
     slots = 1
 
-    def submit(self, spec: RunSpec) -> Future:
+    def submit(self, spec: RunSpec, checkpoint: str | None = None) -> Future:
         future: Future = Future()
         try:
-            future.set_result(execute(spec))
+            future.set_result(execute(spec, checkpoint=checkpoint))
         except Exception as err:  # RunInterrupted and KeyboardInterrupt propagate
             if isinstance(err, RunInterrupted):
                 raise
@@ -217,8 +243,8 @@ class _LocalPool(_InProcess):
         self.slots = workers
         self.pool = ProcessPoolExecutor(workers, mp_context=ctx, initializer=_init_worker)
 
-    def submit(self, spec: RunSpec) -> Future:
-        return self.pool.submit(execute, spec)
+    def submit(self, spec: RunSpec, checkpoint: str | None = None) -> Future:
+        return self.pool.submit(execute, spec, checkpoint=checkpoint)
 
     def close(self, interrupted: bool) -> None:
         if interrupted:
@@ -227,9 +253,9 @@ class _LocalPool(_InProcess):
         self.pool.shutdown(wait=True, cancel_futures=True)
 
 
-def _ray_execute(spec: RunSpec) -> RunResult:
+def _ray_execute(spec: RunSpec, checkpoint: str | None = None) -> RunResult:
     os.environ.update(_THREAD_ENV)
-    return execute(spec)
+    return execute(spec, checkpoint=checkpoint)
 
 
 class _Ray:
@@ -248,8 +274,8 @@ class _Ray:
         self.slots = workers or max(1, int(ray.cluster_resources().get("CPU", 1)))
         self.refs: set = set()
 
-    def submit(self, spec: RunSpec) -> Any:
-        ref = self.task.remote(spec)
+    def submit(self, spec: RunSpec, checkpoint: str | None = None) -> Any:
+        ref = self.task.remote(spec, checkpoint)
         self.refs.add(ref)
         return ref
 
@@ -408,7 +434,7 @@ def _schedule(todo: list[RunSpec], store: RecordStore, ex: Any, results: dict, f
                     bar.done(s, ran=False)
                 else:
                     try:
-                        inflight[ex.submit(s)] = s
+                        inflight[ex.submit(s, store.checkpoint_path(s))] = s
                     except BaseException:
                         store.unlock(s)
                         raise

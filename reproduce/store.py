@@ -191,6 +191,11 @@ class RecordStore:
     def path(self, spec: RunSpec) -> str:
         return spec.record_path(self.root)
 
+    def checkpoint_path(self, spec: RunSpec) -> str:
+        """Where ``spec``'s in-run checkpoint lives while it runs: beside its record, ``.ckpt``
+        for ``.json`` (git-ignored; :mod:`pbmorl.core.checkpoint`)."""
+        return self.path(spec)[: -len(".json")] + ".ckpt"
+
     @staticmethod
     def problem(spec: RunSpec, record: dict[str, Any]) -> str | None:
         """Why ``record`` (parsed JSON) is not ``spec``'s finished run; None if it is."""
@@ -267,6 +272,8 @@ class RecordStore:
         self._save_policies(spec, result, record["checksum"])
         atomic_write(path, lambda fh: fh.write(json.dumps(record)),
                      tmp=os.path.join(folder, f".{name}.tmp-{self.host}-{self.pid}"))
+        with _ignore_missing():  # the run is finished: its checkpoint has served
+            os.unlink(self.checkpoint_path(spec))
 
     def _save_policies(self, spec: RunSpec, result: RunResult, checksum: str) -> None:
         path = self.policies_path(spec)

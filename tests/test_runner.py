@@ -119,7 +119,7 @@ def test_rerun_is_identical_and_skips_finished(reference, tmp_path, monkeypatch)
     assert {r.status for r in ref} == {"ok"}
     assert ref[0].extra["run_spec"] == GRID[0].to_dict()
 
-    def boom(spec, threads=1):
+    def boom(spec, threads=1, **kw):
         raise AssertionError("a finished run was rerun")
 
     monkeypatch.setattr(runner, "execute", boom)
@@ -186,9 +186,9 @@ def test_two_drivers_never_run_the_same_spec(reference, tmp_path):
     root, ref = reference
     code = ("import sys; from tests.test_runner import GRID; from reproduce import runner\n"
             "real = runner.execute\n"
-            "def logged(spec, threads=1):\n"
+            "def logged(spec, threads=1, **kw):\n"
             "    open(sys.argv[2], 'a').write(spec.spec_hash + '\\n')\n"
-            "    return real(spec, threads)\n"
+            "    return real(spec, threads, **kw)\n"
             "runner.execute = logged\n"
             "runner.run_grid(GRID, sys.argv[1], workers=1, progress=False, poll_s=0.1)")
     logs = [str(tmp_path / f"ran{i}.txt") for i in range(2)]

@@ -25,6 +25,7 @@ import os
 import pickle
 import time
 import warnings
+from collections.abc import Callable
 from functools import lru_cache
 from pathlib import Path
 from typing import Any
@@ -57,9 +58,11 @@ class Checkpoint:
         identity: plain data naming the run (algorithm, task, seed, budget, config); a file
             written for another identity, or by other code, is not loaded.
         every_s: seconds between saves (0: after every unit of work, for tests).
+        announce: called with a line when :meth:`load` resumes (e.g. print it).
     """
 
-    def __init__(self, path: str | os.PathLike, identity: Any, every_s: float = 300.0) -> None:
+    def __init__(self, path: str | os.PathLike, identity: Any, every_s: float = 300.0,
+                 announce: Callable[[str], None] | None = None) -> None:
         if every_s < 0:
             raise ValueError(f"every_s must be >= 0, got {every_s}")
         self.path = os.fspath(path)
@@ -67,6 +70,7 @@ class Checkpoint:
         self.every_s = float(every_s)
         self._last = time.monotonic()
         self.saves = 0
+        self.announce = announce
 
     def load(self) -> Any | None:
         """The saved state, or None (no file, or one of another run or code version)."""
@@ -87,6 +91,8 @@ class Checkpoint:
             warnings.warn(f"checkpoint {self.path} belongs to another run or code version; "
                           "starting afresh", RuntimeWarning, stacklevel=2)
             return None
+        if self.announce is not None:
+            self.announce(f"resuming from its checkpoint {self.path}")
         return payload["state"]
 
     def due(self) -> bool:
