@@ -30,7 +30,7 @@ __all__ = [
     "BatchStep", "BatchedEnv", "BatchedGo2Env", "BatchedMMSDEnv", "BatchedMujocoEnv",
     "EpisodeStats", "GO2_TASK_IDS", "Go2Env",
     "MMSDConfig", "MMSDEnv", "MMSD_TASK_IDS", "MOMujocoEnv", "MUJOCO_TASK_IDS", "TASKS",
-    "TaskSpec", "UnknownTaskError", "make_batched", "task_spec",
+    "TaskSpec", "UnknownTaskError", "make_batched", "make_single", "task_spec",
 ]
 
 
@@ -53,6 +53,23 @@ def make_batched(task_id: str, num_envs: int, seed: int = 0, **options: Any) -> 
     return BatchedMMSDEnv(task_id, num_envs, seed=seed, **options)
 
 
+def make_single(task_id: str, options: dict[str, Any] | None = None, **kwargs: Any
+                ) -> gymnasium.Env:
+    """One gymnasium env of ``task_id`` (e.g. to watch or render a policy) with the simulator
+    ``options`` a batched run used, less those that only the batch takes (MuJoCo's
+    ``nthread``; the Go2's training rewards); ``kwargs`` go to the env (``render_mode``,
+    ``width``, ``height``)."""
+    import warnings
+
+    options = dict(options or {})
+    spec = task_spec(task_id)
+    if spec.kind == "go2":  # the Go2's own env: its model source, no time-limit wrapper
+        return Go2Env(task_id, menagerie_root=options.get("menagerie_root"), **kwargs)
+    with warnings.catch_warnings():  # the registered specs list no render modes
+        warnings.simplefilter("ignore", UserWarning)
+        return gymnasium.make(task_id, **({} if spec.kind == "mujoco" else options), **kwargs)
+
+
 _ENTRY = {"mujoco": "envs.mujoco_env:MOMujocoEnv", "mmsd": "envs.mmsd:MMSDEnv",
           "go2": "envs.go2:Go2Env"}
 
@@ -65,7 +82,7 @@ def _register() -> None:
             id=task_id,
             entry_point=_ENTRY[spec.kind],
             # MMSD ends its episodes itself (terminated at t = T, T configurable)
-            max_episode_steps=None if spec.kind == "mmsd" else spec.horizon,
+            max_episode_steps=None if spec.ends_at_horizon else spec.horizon,
             kwargs={"task_id": task_id},
             # the reward is a vector (MO-Gymnasium's convention), which the checker flags
             disable_env_checker=True,

@@ -107,6 +107,12 @@ class TaskSpec:
         return self.kind in ("mujoco", "go2")
 
     @property
+    def golden_point(self) -> bool:
+        """Whether ε is measured against a golden *point* (MMSD-v1's, computed exactly by
+        :mod:`envs.mmsd_golden`) rather than the hyperplane f_i = g_i (MuJoCo, App. C.5)."""
+        return self.kind == "mmsd" and self.golden is not None
+
+    @property
     def ends_at_horizon(self) -> bool:
         """Whether an episode terminates (rather than truncates) at the horizon (MMSD's day)."""
         return self.kind == "mmsd"

@@ -21,15 +21,6 @@ import numpy as np
 import pandas as pd
 
 import envs
-from baselines.meta_morl import METAMORL
-from baselines.moia import MOIA
-from baselines.mompo import MOMPO
-from baselines.moral import MORAL
-from baselines.morl_adaptation import MORLAdaptation
-from baselines.pdmorl import PDMORL
-from baselines.pgmorl import PGMORL
-from baselines.ra import RA
-from pbmorl.algorithm import PBMORL
 from pbmorl.core.decision import SimulatedDM, prefers_objective
 from pbmorl.core.interface import RunResult
 from pbmorl.core.metrics import eps_bar, eps_star
@@ -38,9 +29,9 @@ from reproduce.budgets import PROTOCOLS, protocol_budget
 
 __all__ = ["main"]
 
-ALGORITHMS = {"PBMORL": PBMORL, "RA": RA, "PGMORL": PGMORL, "MORAL": MORAL, "MOMPO": MOMPO,
-              "META-MORL": METAMORL, "MORL-Adaptation": MORLAdaptation,
-              "PD-MORL": PDMORL, "MOIA": MOIA}
+# the registry's algorithms of Tables 6–8 (scalarised PPO is the Go2's)
+ALGORITHMS = {name: cls for name, cls in registry.ALGORITHMS.items()
+              if cls.applies_to("mujoco") or cls.applies_to("mmsd")}
 PAPER = os.path.join(os.path.dirname(__file__), "..", "..", "shared", "paper", "tables")
 
 

@@ -47,8 +47,7 @@ OUTCOMES = ("win", "loss", "level")
 
 
 def _uses_golden_point(task: str) -> bool:
-    spec = envs.task_spec(task)
-    return spec.kind == "mmsd" and spec.golden is not None
+    return envs.task_spec(task).golden_point
 
 
 def golden_for(task: str, i: int, result: RunResult) -> float | tuple[float, ...]:

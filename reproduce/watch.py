@@ -40,7 +40,6 @@ import argparse  # noqa: E402
 import importlib.util  # noqa: E402
 import json  # noqa: E402
 import sys  # noqa: E402
-import warnings  # noqa: E402
 from collections.abc import Mapping, Sequence  # noqa: E402
 from dataclasses import dataclass, replace  # noqa: E402
 from typing import Any  # noqa: E402
@@ -164,18 +163,11 @@ def rebuild(result: Any, arrays: Mapping[str, Any]) -> Any:
 
 def _single_env(task_id: str, options: Mapping[str, Any], render: tuple[int, int] | None
                 ) -> Any:
-    import gymnasium as gym
-
     import envs
-    spec = envs.task_spec(task_id)
     kw: dict[str, Any] = {}
     if render is not None:
         kw = {"render_mode": "rgb_array", "width": render[0], "height": render[1]}
-    if spec.kind == "go2":
-        return envs.Go2Env(task_id, menagerie_root=options.get("menagerie_root"), **kw)
-    with warnings.catch_warnings():  # the registered specs list no render modes
-        warnings.simplefilter("ignore", UserWarning)
-        return gym.make(task_id, **({} if spec.kind == "mujoco" else dict(options)), **kw)
+    return envs.make_single(task_id, dict(options), **kw)
 
 
 def run_episode(trainer: Any, task_id: str, options: Mapping[str, Any], seed: int,
@@ -192,7 +184,7 @@ def run_episode(trainer: Any, task_id: str, options: Mapping[str, Any], seed: in
     spec = envs.task_spec(task_id)
     # MuJoCo and the Go2 end at the horizon (the Go2's own env never truncates); MMSD ends its
     # episodes itself, at a horizon its options may change
-    limit = spec.horizon if spec.kind != "mmsd" else None
+    limit = None if spec.ends_at_horizon else spec.horizon
     if steps is not None:
         limit = steps if limit is None else min(steps, limit)
     every = max(1, int(np.ceil((limit or spec.horizon) / max_frames)))
@@ -220,7 +212,7 @@ def run_episode(trainer: Any, task_id: str, options: Mapping[str, Any], seed: in
     finally:
         env.close()
     note = f"stopped after --steps {steps}" if steps is not None and t == steps and (
-        not done and (spec.kind == "mmsd" or t < spec.horizon)) else ""
+        not done and (spec.ends_at_horizon or t < spec.horizon)) else ""
     return Episode(total, t, frames, every * (spec.dt or 0.04), note)
 
 
@@ -391,7 +383,7 @@ def watch(args: argparse.Namespace) -> None:
     else:
         result, arrays, i, why = _from_record(args)
     spec = envs.task_spec(result.task_id)
-    render = spec.kind in ("mujoco", "go2")
+    render = spec.mujoco_physics
     video = args.out
     source = json.loads(str(arrays["source"])) if "source" in arrays else {}
     meta = json.loads(str(arrays["meta"]))

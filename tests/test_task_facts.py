@@ -54,3 +54,17 @@ def test_a_spec_pickles_with_its_facts():
     assert back == spec and dict(back.moppo_defaults) == dict(spec.moppo_defaults)
     with pytest.raises(TypeError):
         back.moppo_defaults["gamma"] = 0.5
+
+
+def test_golden_point_and_single_env_facts():
+    assert envs.task_spec("MMSD-v1").golden_point
+    assert not envs.task_spec("MMSD-ref-v1").golden_point  # no ε there
+    assert not envs.task_spec("MO-Hopper-v2").golden_point  # the hyperplane f_i = 10000
+    hopper = envs.make_single("MO-Hopper-v2", {"nthread": 2})  # the batch's option is dropped
+    assert hopper.spec.max_episode_steps == 500
+    mmsd = envs.make_single("MMSD-v1", {})
+    assert mmsd.spec.max_episode_steps is None  # MMSD ends its own day
+    go2 = envs.make_single("Go2-v0", {"nthread": 2, "reward": "basic"})
+    assert isinstance(go2, envs.Go2Env)
+    for env in (hopper, mmsd, go2):
+        env.close()
