@@ -44,11 +44,20 @@ from typing import Any
 import numpy as np
 
 import envs
+from pbmorl.core.checkpoint import Checkpoint
 from pbmorl.core.decision import a_priori_weights
 from pbmorl.core.interface import AlgorithmBase, Budget, RunResult
 from pbmorl.core.moppo import MOPPO, MOPPOConfig, WithMOPPO
 from pbmorl.core.recording import RunRecorder, slot_snapshots
-from pbmorl.core.run import iterations_for, progress_bar, stops_keep_partial, train_recorded
+from pbmorl.core.run import (
+    RunState,
+    iterations_for,
+    resumable_range,
+    resume_or_start,
+    resumed_bar,
+    stops_keep_partial,
+    train_recorded,
+)
 from pbmorl.core.weights import das_dennis
 
 __all__ = ["METAMORL", "METAMORLConfig"]
@@ -94,6 +103,7 @@ class METAMORL(AlgorithmBase):
     config_class = METAMORLConfig
     task_kinds = frozenset({"mujoco", "mmsd"})
     parallel = True  # the meta-training tasks
+    checkpoints = True
 
     @classmethod
     def parallel_policies(cls, n_obj: int, config: dict[str, Any] | None = None) -> int:
@@ -118,7 +128,11 @@ class METAMORL(AlgorithmBase):
         return meta_steps, fine_iters
 
     def run(self, task_id: str, budget: Budget, seed: int, decision_maker: Any = None,
-            config: METAMORLConfig | dict | None = None, progress: bool = True) -> RunResult:
+            config: METAMORLConfig | dict | None = None, progress: bool = True,
+            checkpoint: Checkpoint | None = None) -> RunResult:
+        """One run; with ``checkpoint`` the state is saved after each meta-step and each
+        fine-tuning iteration, and a run that finds one resumes from it
+        (:mod:`pbmorl.core.checkpoint`)."""
         cfg = METAMORLConfig.coerce(config)
         if not 0.0 < cfg.meta_share < 1.0:
             raise ValueError(f"meta_share must be in (0, 1), got {cfg.meta_share}")
@@ -127,36 +141,61 @@ class METAMORL(AlgorithmBase):
         K = cfg.meta_tasks or len(das_dennis(m, 5))
         moppo_cfg = cfg.moppo.resolve(task_id)
         meta_steps, fine_iters = self._phases(task_id, budget, cfg, K, moppo_cfg.batch_size)
-        rng = np.random.default_rng(np.random.SeedSequence([seed, 17]))
-        meta = MOPPO(task_id, rng.dirichlet(np.ones(m), size=K), moppo_cfg, seed=seed,
-                     total_iterations=meta_steps * cfg.inner_iterations,
-                     env_options=cfg.env_options)
-        rec = RunRecorder(self.name, task_id, seed, budget, cfg, m)
-        keep = slot_snapshots(meta, cfg.env_options)  # the EP's policies (then the fine-tuned)
-        rec.extra.update({"meta_steps": meta_steps, "fine_tuning_iterations": fine_iters,
-                          "weights": w_dm.tolist()})
-        state = _initial_state(meta)
-        it = 0
-        bar = progress_bar(meta_steps * cfg.inner_iterations + fine_iters,
-                           f"META-MORL {task_id} seed {seed}", progress)
-        with stops_keep_partial(rec, bar):
-            for t in range(meta_steps):
-                _broadcast(meta, state)
-                for k, w in enumerate(rng.dirichlet(np.ones(m), size=K)):
-                    meta.set_weight(k, w)
-                train_recorded(meta, rec, cfg.inner_iterations, first=it, bar=bar, snapshot=keep)
-                it += cfg.inner_iterations
-                adapted = _meta_state(meta)
-                eps = cfg.outer_step * (1.0 - t / meta_steps)
-                state = {key: state[key] + eps * (adapted[key] - state[key]) for key in state}
-            fine = MOPPO(task_id, w_dm[None], moppo_cfg, seed=seed + 1,
-                         total_iterations=fine_iters, env_options=cfg.env_options)
-            fine.load_slot_state(0, state)  # θ with fresh Adam state
-            fine.set_weight(0, w_dm)
-            keep = slot_snapshots(fine, cfg.env_options)
-            before, eval_steps = fine.evaluate()
-            rec.eval_env_steps += eval_steps
-            rec.extra["meta_policy_objectives"] = before[0].tolist()
-            step = train_recorded(fine, rec, fine_iters, first=it, bar=bar, snapshot=keep)
-            rec.extra["adapted_policy_objectives"] = step.objectives[0].tolist()
-        return rec.result()
+        inner = cfg.inner_iterations
+
+        def start() -> RunState:
+            rng = np.random.default_rng(np.random.SeedSequence([seed, 17]))
+            meta = MOPPO(task_id, rng.dirichlet(np.ones(m), size=K), moppo_cfg, seed=seed,
+                         total_iterations=meta_steps * inner, env_options=cfg.env_options)
+            rec = RunRecorder(self.name, task_id, seed, budget, cfg, m)
+            rec.extra.update({"meta_steps": meta_steps, "fine_tuning_iterations": fine_iters,
+                              "weights": w_dm.tolist()})
+            return RunState(rec, meta, {"rng": rng, "theta": _initial_state(meta)})
+
+        st = resume_or_start(checkpoint, start)
+        # the EP's policies: the meta-tasks', then the fine-tuned one's
+        st.keep = slot_snapshots(st.trainer, cfg.env_options)
+        done = min(st.position, meta_steps) * inner + max(0, st.position - meta_steps)
+        st.bar = resumed_bar(meta_steps * inner + fine_iters, f"META-MORL {task_id} seed {seed}",
+                             progress, done)
+        with stops_keep_partial(st.rec, st.bar):
+            for p in resumable_range(st, meta_steps + fine_iters, checkpoint):
+                if p < meta_steps:
+                    self._meta_step(st, p, meta_steps, cfg)
+                    continue
+                if p == meta_steps:  # θ becomes the fine-tuned policy
+                    fine = MOPPO(task_id, w_dm[None], moppo_cfg, seed=seed + 1,
+                                 total_iterations=fine_iters, env_options=cfg.env_options)
+                    self._start_fine(st, fine, w_dm, cfg)
+                step = train_recorded(st.trainer, st.rec, 1, first=meta_steps * inner + p
+                                      - meta_steps, bar=st.bar, snapshot=st.keep)
+                if p == meta_steps + fine_iters - 1:
+                    st.rec.extra["adapted_policy_objectives"] = step.objectives[0].tolist()
+        return st.rec.result()
+
+    @staticmethod
+    def _meta_step(st: RunState, t: int, meta_steps: int, cfg: METAMORLConfig) -> None:
+        """Meta-step t: every slot starts from θ on a fresh Dirichlet preference, trains
+        ``inner_iterations`` recorded iterations, and θ moves toward the adapted slots' mean
+        (Reptile, outer step decaying linearly)."""
+        meta, rng, state = st.trainer, st.parts["rng"], st.parts["theta"]
+        _broadcast(meta, state)
+        for k, w in enumerate(rng.dirichlet(np.ones(meta.spec.n_obj), size=meta.K)):
+            meta.set_weight(k, w)
+        train_recorded(meta, st.rec, cfg.inner_iterations, first=t * cfg.inner_iterations,
+                       bar=st.bar, snapshot=st.keep)
+        adapted = _meta_state(meta)
+        eps = cfg.outer_step * (1.0 - t / meta_steps)
+        st.parts["theta"] = {key: state[key] + eps * (adapted[key] - state[key])
+                             for key in state}
+
+    @staticmethod
+    def _start_fine(st: RunState, fine: MOPPO, w_dm: np.ndarray, cfg: METAMORLConfig) -> None:
+        """Fine-tuning starts: ``fine`` takes θ (fresh Adam state) and the DM's weights, replaces
+        the meta-trainer, and its starting policy is evaluated (steps counted)."""
+        fine.load_slot_state(0, st.parts["theta"])
+        fine.set_weight(0, w_dm)
+        st.trainer, st.keep = fine, slot_snapshots(fine, cfg.env_options)
+        before, eval_steps = fine.evaluate()
+        st.rec.eval_env_steps += eval_steps
+        st.rec.extra["meta_policy_objectives"] = before[0].tolist()

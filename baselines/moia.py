@@ -33,11 +33,19 @@ import numpy as np
 
 import envs
 from pbmorl.core.archive import nondominated_mask
+from pbmorl.core.checkpoint import Checkpoint
 from pbmorl.core.interface import AlgorithmBase, Budget, EvaluatedPoint, RunResult
 from pbmorl.core.metrics import hypervolume
 from pbmorl.core.moppo import config_from_dict
 from pbmorl.core.recording import RunRecorder
-from pbmorl.core.run import iterations_for, progress_bar, stops_keep_partial
+from pbmorl.core.run import (
+    RunState,
+    iterations_for,
+    resumable_range,
+    resume_or_start,
+    resumed_bar,
+    stops_keep_partial,
+)
 from pbmorl.core.weights import das_dennis
 
 __all__ = ["MOIA", "MOIAConfig", "crowding_distance", "sbx", "polynomial_mutation"]
@@ -136,41 +144,54 @@ class MOIA(AlgorithmBase):
     task_kinds = frozenset({"mmsd"})
     a_posteriori = True
     parallel = True  # its population, counted as PBMORL's K on the task (module docstring)
+    checkpoints = True
 
     def run(self, task_id: str, budget: Budget, seed: int, decision_maker: Any = None,
-            config: MOIAConfig | dict | None = None, progress: bool = True) -> RunResult:
+            config: MOIAConfig | dict | None = None, progress: bool = True,
+            checkpoint: Checkpoint | None = None) -> RunResult:
+        """One run; with ``checkpoint`` the state is saved after each generation and a run that
+        finds one resumes from it (:mod:`pbmorl.core.checkpoint`)."""
         cfg = config if isinstance(config, MOIAConfig) else config_from_dict(MOIAConfig, config)
         spec = envs.task_spec(task_id)
         if not self.applies_to(spec.kind):
             raise ValueError(f"MOIA searches open-loop MMSD schedules; {task_id} is not MMSD")
-        evaluate = _ScheduleEvaluator(task_id, cfg.env_options)
         T = int(cfg.env_options.get("horizon", spec.horizon))
         p_m = cfg.p_m if cfg.p_m is not None else 1.0 / (3 * T)
         generations = iterations_for(
             self.name, task_id, budget.total(len(das_dennis(spec.n_obj, 5))),  # docstring's K
             cfg.n_clones * T, f"one generation of {cfg.n_clones} clones",
             spent=cfg.n_archive * T)
-        rng = np.random.default_rng(seed)
-        # D is the output as it stands, negative components included
-        rec = RunRecorder(self.name, task_id, seed, budget, cfg, spec.n_obj)
-        X = rng.uniform(-1.0, 1.0, size=(cfg.n_archive, 3 * T))
-        F, used = evaluate(X)
-        rec.train_env_steps += used
-        keep = nondominated_mask(F)
-        X, F = _truncate(X[keep], F[keep], cfg.n_archive)
-        hv_history = []
-        bar = progress_bar(generations, f"{self.name} {task_id} seed {seed}", progress, "gen")
-        with stops_keep_partial(rec, bar):
-            for _ in range(generations):
-                X, F, used = self._generation(X, F, evaluate, cfg, p_m, rng)
+
+        def start() -> RunState:
+            evaluate = _ScheduleEvaluator(task_id, cfg.env_options)
+            rng = np.random.default_rng(seed)
+            # D is the output as it stands, negative components included
+            rec = RunRecorder(self.name, task_id, seed, budget, cfg, spec.n_obj)
+            X = rng.uniform(-1.0, 1.0, size=(cfg.n_archive, 3 * T))
+            F, used = evaluate(X)
+            rec.train_env_steps += used
+            keep = nondominated_mask(F)
+            X, F = _truncate(X[keep], F[keep], cfg.n_archive)
+            return RunState(rec, evaluate, {"X": X, "F": F, "rng": rng, "hv": []})
+
+        st = resume_or_start(checkpoint, start)
+        rec, parts = st.rec, st.parts
+        st.bar = resumed_bar(generations, f"{self.name} {task_id} seed {seed}", progress,
+                             st.position, "gen")
+        with stops_keep_partial(rec, st.bar):
+            for _ in resumable_range(st, generations, checkpoint):
+                parts["X"], parts["F"], used = self._generation(parts["X"], parts["F"],
+                                                                st.trainer, cfg, p_m,
+                                                                parts["rng"])
                 rec.train_env_steps += used
-                hv_history.append(hypervolume(F))
-                bar.update()
+                parts["hv"].append(hypervolume(parts["F"]))
+                st.bar.update()
+        X, F = parts["X"], parts["F"]
         rec.archive.offer(F, np.zeros_like(F))  # no weights: recorded as zeros
         rec.points = [EvaluatedPoint(tuple(map(float, f)), (0.0,) * spec.n_obj,
                                      rec.train_env_steps, int(generations), i)
                       for i, f in enumerate(F)]
-        rec.extra.update({"hypervolume_per_generation": hv_history,
+        rec.extra.update({"hypervolume_per_generation": parts["hv"],
                           "generations": int(generations), "schedules": X.tolist()})
         return rec.result()
 

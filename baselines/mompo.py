@@ -30,11 +30,12 @@ from scipy.optimize import minimize_scalar
 from scipy.special import logsumexp
 
 import envs
+from pbmorl.core.checkpoint import Checkpoint
 from pbmorl.core.decision import a_priori_weights
 from pbmorl.core.interface import AlgorithmBase, Budget, RunResult
 from pbmorl.core.moppo import MOPPO, MOPPOConfig, Rollout, UpdateStats, WithMOPPO
-from pbmorl.core.recording import RunRecorder, slot_snapshots
-from pbmorl.core.run import iterations_for, progress_bar, stops_keep_partial, train_recorded
+from pbmorl.core.recording import RunRecorder
+from pbmorl.core.run import RunState, iterations_for, resume_or_start, train_resumable
 
 __all__ = ["MOMPO", "MOMPOConfig", "MOMPOTrainer", "temperature", "improved_weights"]
 
@@ -149,22 +150,29 @@ class MOMPO(AlgorithmBase):
     name = "MOMPO"
     config_class = MOMPOConfig
     task_kinds = frozenset({"mujoco", "mmsd"})
+    checkpoints = True
 
     def run(self, task_id: str, budget: Budget, seed: int, decision_maker: Any = None,
-            config: MOMPOConfig | dict | None = None, progress: bool = True) -> RunResult:
+            config: MOMPOConfig | dict | None = None, progress: bool = True,
+            checkpoint: Checkpoint | None = None) -> RunResult:
+        """One run; with ``checkpoint`` the state is saved after iterations and a run that
+        finds one resumes from it (:mod:`pbmorl.core.checkpoint`)."""
         cfg = MOMPOConfig.coerce(config)
         m = envs.task_spec(task_id).n_obj
         w = a_priori_weights(decision_maker, m, cfg.weight_floor)
         eps = cfg.eps_scale * m * w
         moppo_cfg = cfg.moppo.resolve(task_id)
         iterations = iterations_for(self.name, task_id, budget.total(1), moppo_cfg.batch_size)
-        trainer = MOMPOTrainer(eps, cfg, task_id, w[None], moppo_cfg, seed=seed,
-                               total_iterations=iterations, env_options=cfg.env_options)
-        rec = RunRecorder(self.name, task_id, seed, budget, cfg, m)
-        keep = slot_snapshots(trainer, cfg.env_options)  # the EP's policies
-        rec.extra.update({"epsilon": eps.tolist(), "weights": w.tolist()})
-        bar = progress_bar(iterations, f"MOMPO {task_id} seed {seed}", progress)
-        with stops_keep_partial(rec, bar):
-            train_recorded(trainer, rec, iterations, bar=bar, snapshot=keep)
-        rec.extra["updates"] = trainer.history
-        return rec.result()
+
+        def start() -> RunState:
+            rec = RunRecorder(self.name, task_id, seed, budget, cfg, m)
+            rec.extra.update({"epsilon": eps.tolist(), "weights": w.tolist()})
+            return RunState(rec, MOMPOTrainer(eps, cfg, task_id, w[None], moppo_cfg, seed=seed,
+                                              total_iterations=iterations,
+                                              env_options=cfg.env_options))
+
+        st = resume_or_start(checkpoint, start)
+        train_resumable(st, iterations, checkpoint, f"MOMPO {task_id} seed {seed}", progress,
+                        cfg.env_options)
+        st.rec.extra["updates"] = st.trainer.history
+        return st.rec.result()

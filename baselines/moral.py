@@ -45,11 +45,21 @@ import numpy as np
 from scipy.special import log_expit
 
 import envs
+from pbmorl.core.checkpoint import Checkpoint
 from pbmorl.core.decision import Answer, ask
 from pbmorl.core.interface import AlgorithmBase, Budget, RunResult
 from pbmorl.core.moppo import MOPPO, MOPPOConfig, WithMOPPO
 from pbmorl.core.recording import RunRecorder, slot_snapshots
-from pbmorl.core.run import iterations_for, progress_bar, record_step, stops_keep_partial
+from pbmorl.core.run import (
+    RunState,
+    checkpoint_for,
+    iterations_for,
+    record_step,
+    resumable_range,
+    resume_or_start,
+    resumed_bar,
+    stops_keep_partial,
+)
 
 __all__ = ["MORAL", "MORALConfig", "BradleyTerryPosterior"]
 
@@ -135,48 +145,68 @@ class MORAL(AlgorithmBase):
     config_class = MORALConfig
     task_kinds = frozenset({"mujoco", "mmsd"})
     queries = True
+    checkpoints = True
 
     def run(self, task_id: str, budget: Budget, seed: int, decision_maker: Any = None,
-            config: MORALConfig | dict | None = None, progress: bool = True) -> RunResult:
+            config: MORALConfig | dict | None = None, progress: bool = True,
+            checkpoint: Checkpoint | None = None) -> RunResult:
+        """One run; with ``checkpoint`` the state (the posterior and the simulated decision
+        maker included) is saved after iterations and a run that finds one resumes from it,
+        with the checkpoint's copy of the decision maker (:mod:`pbmorl.core.checkpoint`). A
+        context-aware DM (the browser page) is never checkpointed."""
         cfg = MORALConfig.coerce(config)
         if decision_maker is None:
             raise ValueError("MORAL needs a decision maker (e.g. pbmorl.core.decision.SimulatedDM)")
         if not cfg.sharpness > 0:
             raise ValueError(f"MORAL: sharpness must be > 0, got {cfg.sharpness}")
-        spec = envs.task_spec(task_id)
-        m = spec.n_obj
+        m = envs.task_spec(task_id).n_obj
         moppo_cfg = cfg.moppo.resolve(task_id)
         total = budget.total(1)
         iterations = iterations_for(self.name, task_id, total, moppo_cfg.batch_size)
-        posterior = BradleyTerryPosterior(m, cfg.n_samples, cfg.warmup, cfg.proposal_var, seed)
-        trainer = MOPPO(task_id, posterior.mean_weight()[None], moppo_cfg, seed=seed,
-                        total_iterations=iterations, env_options=cfg.env_options)
-        rec = RunRecorder(self.name, task_id, seed, budget, cfg, m)
-        keep = slot_snapshots(trainer, cfg.env_options)  # the EP's policies
-        schedule = [k * total // (cfg.n_queries + 2) for k in range(1, cfg.n_queries + 1)]
-        rng = np.random.default_rng(np.random.SeedSequence([seed, 11]))
-        rec.extra["weights"] = []
-        bar = progress_bar(iterations, f"MORAL {task_id} seed {seed}", progress)
-        with stops_keep_partial(rec, bar):
-            for it in range(iterations):
-                seen = trainer.episode_count(0)
-                record_step(rec, trainer.step(), it, snapshot=keep)
-                bar.update()
-                new = trainer.returns_since(0, seen)
-                # candidates: this rollout's episodes, or the latest ones if it ended fewer than 2
-                pool = new if len(new) >= 2 else trainer.recent_returns(0)
-                recent = np.array(pool[-cfg.recent_episodes:]).reshape(-1, m)
-                while schedule and schedule[0] <= rec.train_env_steps and len(recent) >= 2:
-                    schedule.pop(0)
-                    i, j, answer, tau = self._query(recent, posterior, decision_maker, rng,
-                                                    cfg.sharpness)
-                    rec.queries.append({"iteration": it, "env_steps": rec.train_env_steps,
-                                        "pair": [recent[i].tolist(), recent[j].tolist()],
-                                        "answer": int(answer), "temperature": tau})
-                    if answer != Answer.INDIFFERENT:
-                        trainer.set_weight(0, posterior.mean_weight())
-                rec.extra["weights"].append(trainer.weights[0].tolist())
-        return rec.result()
+        checkpoint = checkpoint_for(checkpoint, decision_maker)
+
+        def start() -> RunState:
+            posterior = BradleyTerryPosterior(m, cfg.n_samples, cfg.warmup, cfg.proposal_var,
+                                              seed)
+            trainer = MOPPO(task_id, posterior.mean_weight()[None], moppo_cfg, seed=seed,
+                            total_iterations=iterations, env_options=cfg.env_options)
+            rec = RunRecorder(self.name, task_id, seed, budget, cfg, m)
+            rec.extra["weights"] = []
+            return RunState(rec, trainer, {
+                "posterior": posterior, "decision_maker": decision_maker,
+                "schedule": [k * total // (cfg.n_queries + 2) for k in range(1, cfg.n_queries + 1)],
+                "rng": np.random.default_rng(np.random.SeedSequence([seed, 11]))})
+
+        st = resume_or_start(checkpoint, start)
+        st.keep = slot_snapshots(st.trainer, cfg.env_options)  # the EP's policies
+        st.bar = resumed_bar(iterations, f"MORAL {task_id} seed {seed}", progress, st.position)
+        with stops_keep_partial(st.rec, st.bar):
+            for it in resumable_range(st, iterations, checkpoint):
+                self._iteration(st, it, cfg, m)
+        return st.rec.result()
+
+    def _iteration(self, st: RunState, it: int, cfg: MORALConfig, m: int) -> None:
+        """Iteration ``it``: one recorded MOPPO step, then the queries fallen due, each on two of
+        the latest episodes, the training weight following the posterior."""
+        trainer, rec, schedule = st.trainer, st.rec, st.parts["schedule"]
+        seen = trainer.episode_count(0)
+        record_step(rec, trainer.step(), it, snapshot=st.keep)
+        st.bar.update()
+        new = trainer.returns_since(0, seen)
+        # candidates: this rollout's episodes, or the latest ones if it ended fewer than 2
+        pool = new if len(new) >= 2 else trainer.recent_returns(0)
+        recent = np.array(pool[-cfg.recent_episodes:]).reshape(-1, m)
+        while schedule and schedule[0] <= rec.train_env_steps and len(recent) >= 2:
+            schedule.pop(0)
+            i, j, answer, tau = self._query(recent, st.parts["posterior"],
+                                            st.parts["decision_maker"], st.parts["rng"],
+                                            cfg.sharpness)
+            rec.queries.append({"iteration": it, "env_steps": rec.train_env_steps,
+                                "pair": [recent[i].tolist(), recent[j].tolist()],
+                                "answer": int(answer), "temperature": tau})
+            if answer != Answer.INDIFFERENT:
+                trainer.set_weight(0, st.parts["posterior"].mean_weight())
+        rec.extra["weights"].append(trainer.weights[0].tolist())
 
     @staticmethod
     def _temperature(recent: np.ndarray, sharpness: float) -> float:

@@ -33,6 +33,7 @@ from typing import Any
 import numpy as np
 
 import envs
+from pbmorl.core.checkpoint import Checkpoint
 from pbmorl.core.decision import a_priori_weights
 from pbmorl.core.interface import AlgorithmBase, Budget, RunResult
 from pbmorl.core.moppo import MOPPO, MOPPOConfig, Rollout, UpdateStats, WithMOPPO
@@ -40,7 +41,15 @@ from pbmorl.core.moppo.gae import gae
 from pbmorl.core.moppo.rollout import RolloutBuffer
 from pbmorl.core.moppo.update import ENVELOPE_WEIGHT
 from pbmorl.core.recording import RunRecorder, slot_snapshots
-from pbmorl.core.run import iterations_for, progress_bar, record_step, stops_keep_partial
+from pbmorl.core.run import (
+    RunState,
+    iterations_for,
+    record_step,
+    resumable_range,
+    resume_or_start,
+    resumed_bar,
+    stops_keep_partial,
+)
 from pbmorl.core.weights import das_dennis
 
 __all__ = ["MORLAdaptation", "MORLAdaptationConfig", "EnvelopeTrainer", "envelope_values",
@@ -147,10 +156,13 @@ class MORLAdaptation(AlgorithmBase):
     name = "MORL-Adaptation"
     config_class = MORLAdaptationConfig
     task_kinds = frozenset({"mujoco", "mmsd"})
+    checkpoints = True
 
     def run(self, task_id: str, budget: Budget, seed: int, decision_maker: Any = None,
-            config: MORLAdaptationConfig | dict | None = None,
-            progress: bool = True) -> RunResult:
+            config: MORLAdaptationConfig | dict | None = None, progress: bool = True,
+            checkpoint: Checkpoint | None = None) -> RunResult:
+        """One run; with ``checkpoint`` the state is saved after iterations and a run that
+        finds one resumes from it (:mod:`pbmorl.core.checkpoint`)."""
         cfg = MORLAdaptationConfig.coerce(config)
         if not 0.0 <= cfg.beta_start <= 1.0:
             raise ValueError(f"beta_start must be in [0, 1], got {cfg.beta_start}")
@@ -160,22 +172,30 @@ class MORLAdaptation(AlgorithmBase):
         w_dm = a_priori_weights(decision_maker, m, cfg.weight_floor)
         moppo_cfg = cfg.moppo.resolve(task_id)
         iters = iterations_for(self.name, task_id, budget.total(1), moppo_cfg.batch_size)
-        rng = np.random.default_rng(np.random.SeedSequence([seed, 23]))
-        trainer = EnvelopeTrainer(cfg.extra_candidates, rng, task_id, w_dm[None], moppo_cfg,
-                                  seed=seed, total_iterations=iters, env_options=cfg.env_options)
-        trainer.set_eval_condition(0, w_dm)
-        rec = RunRecorder(self.name, task_id, seed, budget, cfg, m)
-        keep = slot_snapshots(trainer, cfg.env_options)  # the EP's policies (conditioned on w_dm)
-        rec.extra.update({"iterations": iters, "weights": w_dm.tolist()})
-        bar = progress_bar(iters, f"MORL-Adaptation {task_id} seed {seed}", progress)
-        with stops_keep_partial(rec, bar):
-            for j in range(iters):
-                trainer.set_conditions(0, rng.dirichlet(np.ones(m), size=trainer.n))
+
+        def start() -> RunState:
+            rng = np.random.default_rng(np.random.SeedSequence([seed, 23]))
+            trainer = EnvelopeTrainer(cfg.extra_candidates, rng, task_id, w_dm[None], moppo_cfg,
+                                      seed=seed, total_iterations=iters,
+                                      env_options=cfg.env_options)
+            trainer.set_eval_condition(0, w_dm)
+            rec = RunRecorder(self.name, task_id, seed, budget, cfg, m)
+            rec.extra.update({"iterations": iters, "weights": w_dm.tolist()})
+            return RunState(rec, trainer)  # the run's rng is the trainer's
+
+        st = resume_or_start(checkpoint, start)
+        trainer, rec = st.trainer, st.rec
+        st.keep = slot_snapshots(trainer, cfg.env_options)  # the EP's policies (on w_dm)
+        st.bar = resumed_bar(iters, f"MORL-Adaptation {task_id} seed {seed}", progress,
+                             st.position)
+        with stops_keep_partial(rec, st.bar):
+            for j in resumable_range(st, iters, checkpoint):
+                trainer.set_conditions(0, trainer.rng.dirichlet(np.ones(m), size=trainer.n))
                 trainer.beta = cfg.beta_start + (1.0 - cfg.beta_start) * j / max(iters - 1, 1)
                 step = trainer.step()
                 record_step(rec, replace(step, weights=w_dm[None], measures={}), j,
-                            snapshot=keep)
-                bar.update()
+                            snapshot=st.keep)
+                st.bar.update()
             rec.extra["final_front"] = self._final_front(trainer, rec, m)
         return rec.result()
 

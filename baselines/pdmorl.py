@@ -48,6 +48,7 @@ from scipy.interpolate import RBFInterpolator
 
 import envs
 from baselines.pdmorl_agent import Agent, angle_deg, twin_target
+from pbmorl.core.checkpoint import Checkpoint
 from pbmorl.core.interface import AlgorithmBase, Budget, RunResult
 from pbmorl.core.moppo import MOPPOConfig
 from pbmorl.core.moppo.config import config_from_dict
@@ -56,7 +57,14 @@ from pbmorl.core.moppo.normalize import ObsNormalizer
 from pbmorl.core.moppo.population import MOPPODivergedError
 from pbmorl.core.moppo.rollout import NonFiniteActionError
 from pbmorl.core.recording import RunRecorder
-from pbmorl.core.run import iterations_for, progress_bar, stops_keep_partial
+from pbmorl.core.run import (
+    Resumable,
+    iterations_for,
+    resume_or_start,
+    resumed_bar,
+    save_point,
+    stops_keep_partial,
+)
 from pbmorl.core.weights import das_dennis
 
 __all__ = ["PDMORL", "PDMORLConfig", "PreferenceInterpolator", "angle_deg", "twin_target",
@@ -188,9 +196,11 @@ class ReplayBuffer:
         self.n = min(self.n + len(s), self.cap)
 
 
-@dataclass
-class _Training:
-    """The state of one PD-MORL run, shared by its steps (collect, learn, evaluate)."""
+@dataclass(eq=False)
+class _Training(Resumable):
+    """The state of one PD-MORL run, shared by its steps (collect, learn, evaluate); a
+    checkpoint saves it after each evaluation (the end of an update block), with the batched
+    step it goes on from."""
 
     cfg: PDMORLConfig
     task_id: str
@@ -212,6 +222,7 @@ class _Training:
     interp: PreferenceInterpolator | None = None
     evals: list[int] = field(default_factory=list)  # train env steps at each evaluation
     credit: float = 0.0  # gradient updates owed
+    next_step: int = 0  # the batched step a resumed run goes on from
 
     def collect(self, t: int, n_pre: int) -> None:
         """Batched step t of every copy (random actions before ``learning_starts``), stored;
@@ -264,9 +275,14 @@ class PDMORL(AlgorithmBase):
     config_class = PDMORLConfig
     task_kinds = frozenset({"mujoco"})
     a_posteriori = True
+    checkpoints = True
 
     def run(self, task_id: str, budget: Budget, seed: int, decision_maker: Any = None,
-            config: PDMORLConfig | dict | None = None, progress: bool = True) -> RunResult:
+            config: PDMORLConfig | dict | None = None, progress: bool = True,
+            checkpoint: Checkpoint | None = None) -> RunResult:
+        """One run; with ``checkpoint`` the state (agent, optimisers, replay buffer, normaliser,
+        simulators, RNG streams, interpolator) is saved after each evaluation and a run that
+        finds one resumes from it (:mod:`pbmorl.core.checkpoint`)."""
         cfg = PDMORLConfig.coerce(config)
         spec = envs.task_spec(task_id)
         if not self.applies_to(spec.kind):
@@ -280,10 +296,13 @@ class PDMORL(AlgorithmBase):
             raise ValueError(f"PD-MORL on {task_id}: budget {total} gives {n_steps} batched steps "
                              f"of {B} copies; the key-preference pre-run takes {n_pre} and at "
                              "least one more is needed")
-        tr = self._setup(task_id, budget, seed, cfg, B, n_steps, n_pre)
-        bar = progress_bar(n_steps * B, f"{self.name} {task_id} seed {seed}", progress, "step")
+        torch.set_num_threads(cfg.torch_threads)
+        tr = resume_or_start(checkpoint,
+                             lambda: self._setup(task_id, budget, seed, cfg, B, n_steps, n_pre))
+        bar = resumed_bar(n_steps * B, f"{self.name} {task_id} seed {seed}", progress,
+                          tr.next_step * B, "step")
         with stops_keep_partial(tr.rec, bar):
-            for t in range(n_steps):
+            for t in range(tr.next_step, n_steps):
                 tr.collect(t, n_pre)
                 bar.update(B)
                 tr.learn()
@@ -294,6 +313,9 @@ class PDMORL(AlgorithmBase):
                 elif tr.rec.train_env_steps >= tr.next_eval or t == n_steps - 1:
                     tr.evaluate()
                     tr.next_eval += cfg.eval_every
+                else:
+                    continue
+                save_point(tr, t + 1, checkpoint, "next_step")  # an update block ends
         tr.rec.extra.update({"updates": tr.agent.updates, "evaluated_at": tr.evals})
         return tr.rec.result()
 
@@ -304,7 +326,6 @@ class PDMORL(AlgorithmBase):
         spec = envs.task_spec(task_id)
         m, d = spec.n_obj, spec.obs_dim
         grid = das_dennis(m, 5)
-        torch.set_num_threads(cfg.torch_threads)
         sim = envs.make_batched(task_id, B, seed=seed, **cfg.env_options)
         low, high = sim.action_low.astype(np.float64), sim.action_high.astype(np.float64)
         eval_opts = {k: v for k, v in cfg.env_options.items() if k != "nthread"}

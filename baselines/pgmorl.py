@@ -37,11 +37,20 @@ from scipy.optimize import least_squares
 
 import envs
 from pbmorl.core.buffers import PerformanceBuffers
+from pbmorl.core.checkpoint import Checkpoint
 from pbmorl.core.interface import AlgorithmBase, Budget, RunResult
 from pbmorl.core.metrics import hypervolume, sparsity
 from pbmorl.core.moppo import MOPPO, MOPPOConfig, WithMOPPO
 from pbmorl.core.recording import RunRecorder, slot_snapshots
-from pbmorl.core.run import iterations_for, progress_bar, stops_keep_partial, train_recorded
+from pbmorl.core.run import (
+    Resumable,
+    iterations_for,
+    resumable_range,
+    resume_or_start,
+    resumed_bar,
+    stops_keep_partial,
+    train_recorded,
+)
 from pbmorl.core.weights import das_dennis
 
 __all__ = ["PGMORL", "PGMORLConfig", "hyperbolic", "fit_hyperbolic", "PredictionModel",
@@ -154,20 +163,25 @@ class PGMORLConfig(WithMOPPO):
     env_options: dict[str, Any] = field(default_factory=dict)
 
 
-@dataclass
-class _Evolution:
-    """The state of one PGMORL run: the trainer, its record, the prediction model and buffers."""
+@dataclass(eq=False)
+class _Evolution(Resumable):
+    """The state of one PGMORL run: the trainer, its record, the prediction model and buffers,
+    the objectives before and after the current tasks' training, and the loop position (warm-up
+    iterations, then generations; a checkpoint resumes from it)."""
 
     cfg: PGMORLConfig
     trainer: MOPPO
     rec: RunRecorder
-    bar: Any
     alpha: float
     rng: np.random.Generator
     model: PredictionModel
     buffers: PerformanceBuffers
-    keep: Any  # the recorder's slot snapshots (the EP's policies)
+    before: np.ndarray | None = None  # (K, m)
+    after: np.ndarray | None = None
     it: int = 0
+    position: int = 0
+    bar: Any = None  # the progress bar and the recorder's slot snapshots: remade, not pickled
+    keep: Any = None
 
     def train(self, n: int) -> np.ndarray:
         """``n`` recorded MOPPO iterations of every task; the objectives after the last, (K, m)."""
@@ -220,9 +234,14 @@ class PGMORL(AlgorithmBase):
     task_kinds = frozenset({"mujoco", "go2"})
     a_posteriori = True
     parallel = True
+    checkpoints = True
 
     def run(self, task_id: str, budget: Budget, seed: int, decision_maker: Any = None,
-            config: PGMORLConfig | dict | None = None, progress: bool = True) -> RunResult:
+            config: PGMORLConfig | dict | None = None, progress: bool = True,
+            checkpoint: Checkpoint | None = None) -> RunResult:
+        """One run; with ``checkpoint`` the state is saved after each warm-up iteration and
+        each generation, and a run that finds one resumes from it
+        (:mod:`pbmorl.core.checkpoint`)."""
         cfg = PGMORLConfig.coerce(config)
         m = envs.task_spec(task_id).n_obj
         weights = das_dennis(m, cfg.weight_divisions)
@@ -230,26 +249,34 @@ class PGMORL(AlgorithmBase):
         warm, gen, generations = self._schedule(task_id, budget, len(weights),
                                                 moppo_cfg.batch_size, cfg)
         iterations = warm + generations * gen
-        trainer = MOPPO(task_id, weights, moppo_cfg, seed=seed, total_iterations=iterations,
-                        env_options=cfg.env_options)
-        rec = RunRecorder(self.name, task_id, seed, budget, cfg, m, allow_negative=False)
-        keep = slot_snapshots(trainer, cfg.env_options)
-        model, buffers = PredictionModel(m), PerformanceBuffers(m)
-        rng = np.random.default_rng(np.random.SeedSequence([seed, 13]))
-        bar = progress_bar(iterations, f"{self.name} {task_id} seed {seed}", progress)
-        alpha = cfg.alpha if cfg.alpha is not None else envs.task_spec(task_id).pgmorl_alpha
-        ev = _Evolution(cfg, trainer, rec, bar, alpha, rng, model, buffers, keep)
-        with stops_keep_partial(rec, bar):
-            before, eval_steps = trainer.evaluate()
-            rec.eval_env_steps += eval_steps
-            after = ev.train(warm)
-            rec.extra["selected"] = []
-            for _ in range(generations):
-                ev.learn(before, after)
-                before = ev.select(after)
-                after = ev.train(gen)
-            ev.learn(before, after)
-        return rec.result()
+
+        def start() -> _Evolution:
+            trainer = MOPPO(task_id, weights, moppo_cfg, seed=seed, total_iterations=iterations,
+                            env_options=cfg.env_options)
+            rec = RunRecorder(self.name, task_id, seed, budget, cfg, m, allow_negative=False)
+            alpha = cfg.alpha if cfg.alpha is not None else envs.task_spec(task_id).pgmorl_alpha
+            return _Evolution(cfg, trainer, rec, alpha,
+                              np.random.default_rng(np.random.SeedSequence([seed, 13])),
+                              PredictionModel(m), PerformanceBuffers(m))
+
+        ev = resume_or_start(checkpoint, start)
+        ev.keep = slot_snapshots(ev.trainer, cfg.env_options)
+        ev.bar = resumed_bar(iterations, f"{self.name} {task_id} seed {seed}", progress, ev.it)
+        with stops_keep_partial(ev.rec, ev.bar):
+            for unit in resumable_range(ev, warm + generations, checkpoint):
+                if unit < warm:  # a warm-up iteration, the first after evaluating the start
+                    if unit == 0:
+                        ev.before, eval_steps = ev.trainer.evaluate()
+                        ev.rec.eval_env_steps += eval_steps
+                    ev.after = ev.train(1)
+                    if unit == warm - 1:
+                        ev.rec.extra["selected"] = []
+                    continue
+                ev.learn(ev.before, ev.after)
+                ev.before = ev.select(ev.after)
+                ev.after = ev.train(gen)
+            ev.learn(ev.before, ev.after)
+        return ev.rec.result()
 
     def _schedule(self, task_id: str, budget: Budget, K: int, batch_size: int,
                   cfg: PGMORLConfig) -> tuple[int, int, int]:

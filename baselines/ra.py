@@ -18,10 +18,11 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import envs
+from pbmorl.core.checkpoint import Checkpoint
 from pbmorl.core.interface import AlgorithmBase, Budget, RunResult
 from pbmorl.core.moppo import MOPPO, MOPPOConfig, WithMOPPO
-from pbmorl.core.recording import RunRecorder, slot_snapshots
-from pbmorl.core.run import iterations_for, progress_bar, stops_keep_partial, train_recorded
+from pbmorl.core.recording import RunRecorder
+from pbmorl.core.run import RunState, iterations_for, resume_or_start, train_resumable
 from pbmorl.core.weights import das_dennis
 
 __all__ = ["RA", "RAConfig"]
@@ -48,9 +49,13 @@ class RA(AlgorithmBase):
     task_kinds = frozenset({"mujoco"})
     a_posteriori = True
     parallel = True
+    checkpoints = True
 
     def run(self, task_id: str, budget: Budget, seed: int, decision_maker: Any = None,
-            config: RAConfig | dict | None = None, progress: bool = True) -> RunResult:
+            config: RAConfig | dict | None = None, progress: bool = True,
+            checkpoint: Checkpoint | None = None) -> RunResult:
+        """One run; with ``checkpoint`` the state is saved after iterations and a run that
+        finds one resumes from it (:mod:`pbmorl.core.checkpoint`)."""
         cfg = RAConfig.coerce(config)
         spec = envs.task_spec(task_id)
         weights = das_dennis(spec.n_obj, cfg.weight_divisions)
@@ -58,11 +63,10 @@ class RA(AlgorithmBase):
         moppo_cfg = cfg.moppo.resolve(task_id)
         iterations = iterations_for(self.name, task_id, budget.total(K), K * moppo_cfg.batch_size,
                                     f"one rollout of all {K} learners")
-        trainer = MOPPO(task_id, weights, moppo_cfg, seed=seed, total_iterations=iterations,
-                        env_options=cfg.env_options)
-        rec = RunRecorder(self.name, task_id, seed, budget, cfg, spec.n_obj)
-        bar = progress_bar(iterations, f"{self.name} {task_id} seed {seed}", progress)
-        with stops_keep_partial(rec, bar):
-            train_recorded(trainer, rec, iterations, bar=bar,
-                           snapshot=slot_snapshots(trainer, cfg.env_options))  # the EP's policies
-        return rec.result()
+        st = resume_or_start(checkpoint, lambda: RunState(
+            RunRecorder(self.name, task_id, seed, budget, cfg, spec.n_obj),
+            MOPPO(task_id, weights, moppo_cfg, seed=seed, total_iterations=iterations,
+                  env_options=cfg.env_options)))
+        train_resumable(st, iterations, checkpoint, f"{self.name} {task_id} seed {seed}",
+                        progress, cfg.env_options)
+        return st.rec.result()

@@ -24,10 +24,18 @@ from typing import Any, Literal
 import numpy as np
 
 import envs
+from pbmorl.core.checkpoint import Checkpoint
 from pbmorl.core.interface import AlgorithmBase, Budget, RunResult
 from pbmorl.core.moppo import MOPPO, MOPPOConfig, WithMOPPO
 from pbmorl.core.recording import RunRecorder, slot_snapshots
-from pbmorl.core.run import iterations_for, progress_bar, stops_keep_partial
+from pbmorl.core.run import (
+    RunState,
+    iterations_for,
+    resumable_range,
+    resume_or_start,
+    resumed_bar,
+    stops_keep_partial,
+)
 from pbmorl.core.snapshots import encode_policy
 
 __all__ = ["ScalarizedPPO", "ScalarizedPPOConfig", "RSL_RL_PPO"]
@@ -71,10 +79,13 @@ class ScalarizedPPO(AlgorithmBase):
     config_class = ScalarizedPPOConfig
     task_kinds = frozenset({"go2"})
     a_posteriori = True
+    checkpoints = True
 
     def run(self, task_id: str, budget: Budget, seed: int, decision_maker: Any = None,
-            config: ScalarizedPPOConfig | dict | None = None,
-            progress: bool = True) -> RunResult:
+            config: ScalarizedPPOConfig | dict | None = None, progress: bool = True,
+            checkpoint: Checkpoint | None = None) -> RunResult:
+        """One run; with ``checkpoint`` the state is saved after iterations and a run that
+        finds one resumes from it (:mod:`pbmorl.core.checkpoint`)."""
         cfg = ScalarizedPPOConfig.coerce(config)
         if isinstance(cfg.weights, list):  # from a JSON record
             cfg = ScalarizedPPOConfig(cfg.reward, tuple(cfg.weights), cfg.eval_every, cfg.moppo)
@@ -86,27 +97,33 @@ class ScalarizedPPO(AlgorithmBase):
         moppo_cfg = cfg.moppo.resolve(task_id)
         iterations = iterations_for(self.name, task_id, budget.total(1), moppo_cfg.batch_size)
         options = {"reward": cfg.reward, "reward_weights": list(cfg.weights)}
-        # evaluated on the task's objectives (eq. 5) and measures, not on the training reward
-        trainer = MOPPO(task_id, np.ones((1, 1)), moppo_cfg, seed=seed,
-                        total_iterations=iterations, env_options=options, eval_env_options={},
-                        eval_seed=int(seed) + _EVAL_SEED_OFFSET)
         weight = np.asarray(cfg.weights, dtype=float)[None]
-        rec = RunRecorder(self.name, task_id, seed, budget, cfg, spec.n_obj)
-        bar = progress_bar(iterations, f"PPO {cfg.reward} {tuple(cfg.weights)} {task_id} "
-                           f"seed {seed}", progress)
-        F = None
-        with stops_keep_partial(rec, bar):
-            for it in range(iterations):
+
+        def start() -> RunState:
+            # evaluated on the task's objectives (eq. 5) and measures, not on the training reward
+            trainer = MOPPO(task_id, np.ones((1, 1)), moppo_cfg, seed=seed,
+                            total_iterations=iterations, env_options=options,
+                            eval_env_options={}, eval_seed=int(seed) + _EVAL_SEED_OFFSET)
+            return RunState(RunRecorder(self.name, task_id, seed, budget, cfg, spec.n_obj),
+                            trainer, {"F": None})
+
+        st = resume_or_start(checkpoint, start)
+        trainer, rec = st.trainer, st.rec
+        st.bar = resumed_bar(iterations, f"PPO {cfg.reward} {tuple(cfg.weights)} {task_id} "
+                             f"seed {seed}", progress, st.position)
+        with stops_keep_partial(rec, st.bar):
+            for it in resumable_range(st, iterations, checkpoint):
                 trainer.train_iteration()
                 rec.train_env_steps += trainer.steps_per_iteration
-                bar.update()
+                st.bar.update()
                 if (it + 1) % cfg.eval_every and it + 1 < iterations:
                     continue
-                F, eval_steps = trainer.evaluate()
+                st.parts["F"], eval_steps = trainer.evaluate()
                 measures = trainer.last_measures
-                rec.record(F, weight, it, eval_steps, offer=False, measures=measures)
-                bar.set_postfix(speed=f"{measures['speed'][0]:.2f}",
-                                torque=f"{measures['torque'][0]:.1f}")
+                rec.record(st.parts["F"], weight, it, eval_steps, offer=False, measures=measures)
+                st.bar.set_postfix(speed=f"{measures['speed'][0]:.2f}",
+                                   torque=f"{measures['torque'][0]:.1f}")
+        F = st.parts["F"]
         assert F is not None
         # the output is the final policy (a scalarised method returns one policy)
         final = rec.points[-1].measures

@@ -1,10 +1,12 @@
-"""In-run checkpoints: a run killed after its k-th checkpoint resumes to the record an
-uninterrupted run gives (wall times aside)."""
+"""In-run checkpoints: a run of any of the suite's algorithms killed after its k-th checkpoint
+resumes from it (doing only the units of work left) to the record an uninterrupted run gives
+(wall times aside)."""
 
 from __future__ import annotations
 
 import json
 import math
+from functools import cache
 
 import pytest
 
@@ -12,6 +14,9 @@ from pbmorl.core.checkpoint import Checkpoint
 from pbmorl.core.decision import SimulatedDM, prefers_objective
 from pbmorl.core.interface import Budget
 from reproduce import registry
+
+# per case: the task, a tiny budget of at least four units of work (so a kill after the 3rd save
+# leaves some to resume) and a tiny config
 
 TINY = {"num_envs": 2, "num_steps": 64, "num_minibatches": 4, "update_epochs": 1,
         "torch_threads": 1}
@@ -46,7 +51,34 @@ CASES = {
     "PBMORL": ("MO-Swimmer-v2", Budget(64 * 2 * 12, per_task=True),
                {"moppo": TINY, "n_queries": 4, "iterations_per_round": 2,
                 "ep_prune_every": 2}),
+    "RA": ("MO-Swimmer-v2", Budget(128 * 4, per_task=True), {"moppo": TINY}),  # 4 iterations
+    # 2 warm-up iterations and 4 generations of 1
+    "PGMORL": ("MO-Swimmer-v2", Budget(128 * 6, per_task=True),
+               {"moppo": TINY, "warmup_share": 0.34, "generation_share": 0.17}),
+    "MOMPO": ("MO-Swimmer-v2", Budget(128 * 4), {"moppo": TINY}),
+    # queries after iterations 2, 3 and 4 of 6
+    "MORAL": ("MO-Swimmer-v2", Budget(128 * 6),
+              {"moppo": TINY, "n_queries": 3, "n_samples": 200, "warmup": 100}),
+    # 2 meta-steps of 2 tasks, then 4 fine-tuning iterations
+    "META-MORL": ("MO-Swimmer-v2", Budget(128 * 8),
+                  {"moppo": TINY, "meta_tasks": 2, "meta_share": 0.5}),
+    "MORL-Adaptation": ("MO-Swimmer-v2", Budget(128 * 4), {"moppo": TINY}),
+    "Scalarized-PPO": ("Go2-v0", Budget(128 * 4),
+                       {"eval_every": 2, "moppo": {"num_envs": 2, "num_steps": 64,
+                                                   "num_minibatches": 4, "update_epochs": 1,
+                                                   "eval_episodes": 1, "torch_threads": 1}}),
+    "MOIA": ("MMSD-v1", Budget(12 * 20 * 5),  # 4 generations
+             {"n_archive": 20, "n_active": 5, "n_clones": 20}),
+    # 40 batched steps of 6 copies, 20 of them the pre-run; 5 evaluations
+    "PD-MORL": ("MO-Swimmer-v2", Budget(240),
+                {"batch_size": 32, "hidden": 32, "learning_starts": 0, "prerun_share": 0.5,
+                 "eval_every": 30, "torch_threads": 1}),
 }
+
+# the units of work (saves with every_s = 0) of each case: PBMORL seeding and 5 rounds, PD-MORL
+# its evaluations, the others as noted above
+UNITS = {"PBMORL": 6, "RA": 4, "PGMORL": 6, "MOMPO": 4, "MORAL": 6, "META-MORL": 6,
+         "MORL-Adaptation": 4, "Scalarized-PPO": 4, "MOIA": 4, "PD-MORL": 5}
 
 
 def _run(algorithm: str, checkpoint: Checkpoint | None = None):
@@ -57,10 +89,23 @@ def _run(algorithm: str, checkpoint: Checkpoint | None = None):
                                                      checkpoint=checkpoint)
 
 
+@cache
+def _whole(algorithm: str) -> dict:
+    """The uninterrupted run's record (wall times stripped), once per algorithm."""
+    return _strip(json.loads(_run(algorithm).to_json()))
+
+
+def test_every_algorithm_of_the_suite_checkpoints_and_is_tested_here():
+    suite = {name: cls for name, cls in registry.ALGORITHMS.items()
+             if cls.__module__.split(".")[0] in ("pbmorl", "baselines")}  # not a test's toy peer
+    assert len(suite) == 10 and all(cls.checkpoints for cls in suite.values())
+    assert set(CASES) == set(suite)
+
+
 @pytest.mark.parametrize("algorithm", sorted(CASES))
 @pytest.mark.parametrize("kill_after", [1, 3])
 def test_a_killed_run_resumes_to_the_uninterrupted_record(tmp_path, algorithm, kill_after):
-    whole = _strip(json.loads(_run(algorithm).to_json()))
+    whole = _whole(algorithm)
     path, identity = tmp_path / "run.ckpt", {"algorithm": algorithm, "seed": 3}
     with pytest.raises(_Killed):
         _run(algorithm, _DiesAfter(path, identity, kill_after))
@@ -69,6 +114,7 @@ def test_a_killed_run_resumes_to_the_uninterrupted_record(tmp_path, algorithm, k
     assert resumed.load() is not None
     again = _strip(json.loads(_run(algorithm, resumed).to_json()))
     assert again == whole
+    assert resumed.saves == UNITS[algorithm] - kill_after  # it went on, not from the start
 
 
 def test_a_checkpoint_of_another_run_is_not_loaded(tmp_path):

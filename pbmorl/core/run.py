@@ -8,6 +8,15 @@ Ctrl-C) into a :class:`~pbmorl.core.interface.RunStoppedError` carrying everythi
 and closes the progress bar (:func:`progress_bar`) however the loop ends. :func:`train_recorded`
 is that loop for a run whose every step is recorded alike (RA, PGMORL's phases, a toy peer).
 
+A checkpointed run (:mod:`pbmorl.core.checkpoint`) keeps what its loop needs in one picklable
+state object (a :class:`RunState`, or the algorithm's own :class:`Resumable` class): the
+trainer, the recorder, the algorithm's own parts and the loop position. :func:`resume_or_start`
+loads it from the checkpoint or builds it afresh; :func:`resumable_range` loops over the units of
+work from the saved position and offers the state to the checkpoint after each
+(:func:`save_point` where only some steps end a unit); the progress bar
+(:func:`resumed_bar`) and closures such as ``slot_snapshots(...)`` are not pickled and are
+remade after loading.
+
 Typical use::
 
     iterations = iterations_for(self.name, task_id, budget.total(1), cfg.batch_size)
@@ -23,20 +32,26 @@ Typical use::
 
 from __future__ import annotations
 
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from contextlib import contextmanager
-from typing import TYPE_CHECKING, Any
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Any, ClassVar, TypeVar
 
 from tqdm import tqdm
 
-from pbmorl.core.recording import STOPS, RunRecorder, SlotSnapshot
+from pbmorl.core.decision import wants_context
+from pbmorl.core.recording import STOPS, RunRecorder, SlotSnapshot, slot_snapshots
 
 if TYPE_CHECKING:
+    from pbmorl.core.checkpoint import Checkpoint
     from pbmorl.core.moppo import MOPPO
     from pbmorl.core.moppo.population import IterationResult
 
 __all__ = ["iterations_for", "progress_bar", "stops_keep_partial", "record_step",
-           "train_recorded"]
+           "train_recorded", "Resumable", "RunState", "resume_or_start", "resumable_range",
+           "save_point", "resumed_bar", "checkpoint_for", "train_resumable"]
+
+S = TypeVar("S")
 
 
 def iterations_for(algorithm: str, task_id: str, env_steps: int, steps_per_iteration: int,
@@ -112,3 +127,89 @@ def train_recorded(trainer: MOPPO, rec: RunRecorder, iterations: int, *, first: 
             bar.update()
             bar.set_postfix(env_steps=rec.train_env_steps, ep=len(rec.archive))
     return step
+
+
+class Resumable:
+    """A checkpointed run's state object: its pickle leaves out the attributes named in
+    ``transient`` (the progress bar, closures such as ``slot_snapshots(...)``), which come back
+    as None and are remade by the run after loading."""
+
+    transient: ClassVar[tuple[str, ...]] = ("bar", "keep")
+
+    def __getstate__(self) -> dict[str, Any]:
+        return {k: None if k in self.transient else v for k, v in self.__dict__.items()}
+
+
+@dataclass(eq=False)
+class RunState(Resumable):
+    """The state of a checkpointed run whose loop is one kind of unit (an iteration, a
+    generation).
+
+    Attributes:
+        rec: the recorder (points, EP, queries, step counts, wall time spent so far).
+        trainer: the learner (e.g. a MOPPO with its parameters, normalisers, optimiser, RNG
+            streams and simulator states) or whatever the loop steps.
+        parts: the algorithm's own picklable parts by name (RNG streams, a posterior, the
+            decision maker, loop variables).
+        position: units of work done; a resumed loop starts with the next.
+        bar, keep: the progress bar and the recorder's slot snapshots (not pickled).
+    """
+
+    rec: RunRecorder
+    trainer: Any = None
+    parts: dict[str, Any] = field(default_factory=dict)
+    position: int = 0
+    bar: Any = None
+    keep: SlotSnapshot | None = None
+
+
+def checkpoint_for(checkpoint: Checkpoint | None, decision_maker: Any) -> Checkpoint | None:
+    """``checkpoint``, or None where ``decision_maker`` wants each query's context (the browser
+    page): a live session replays its answers instead of being pickled."""
+    return None if decision_maker is not None and wants_context(decision_maker) else checkpoint
+
+
+def resume_or_start(checkpoint: Checkpoint | None, start: Callable[[], S]) -> S:
+    """The state ``checkpoint`` holds (a killed run's, to go on from), else ``start()``'s."""
+    state = checkpoint.load() if checkpoint is not None else None
+    return start() if state is None else state
+
+
+def save_point(state: Any, position: int, checkpoint: Checkpoint | None,
+               attr: str = "position") -> None:
+    """The end of a unit of work: ``state.<attr>`` becomes ``position`` (the next unit) and the
+    state is offered to ``checkpoint`` (saved when due)."""
+    setattr(state, attr, position)
+    if checkpoint is not None:
+        checkpoint.maybe_save(state)
+
+
+def resumable_range(state: Any, stop: int, checkpoint: Checkpoint | None,
+                    attr: str = "position") -> Iterator[int]:
+    """``range(state.<attr>, stop)``, each index a unit of work: after the loop body of index
+    i, :func:`save_point` with i + 1, so a resumed run starts with the unit after the last
+    saved one."""
+    for i in range(getattr(state, attr), stop):
+        yield i
+        save_point(state, i + 1, checkpoint, attr)
+
+
+def resumed_bar(total: int, desc: str, enabled: bool, done: int, unit: str = "it") -> tqdm:
+    """:func:`progress_bar` standing at ``done`` of ``total`` units (a resumed run's)."""
+    bar = progress_bar(total, desc, enabled, unit)
+    if done:
+        bar.update(done)
+    return bar
+
+
+def train_resumable(st: RunState, iterations: int, checkpoint: Checkpoint | None, desc: str,
+                    progress: bool, env_options: dict[str, Any] | None = None) -> None:
+    """:func:`train_recorded` of ``st.trainer`` (a MOPPO) for ``iterations`` iterations in all,
+    each a unit of work (:func:`resumable_range`) from ``st.position``; the progress bar and the
+    EP's slot snapshots (over ``env_options``, the trainer's simulator options) are remade
+    first, and a stop keeps the partial record (:func:`stops_keep_partial`)."""
+    st.keep = slot_snapshots(st.trainer, env_options)
+    st.bar = resumed_bar(iterations, desc, progress, st.position)
+    with stops_keep_partial(st.rec, st.bar):
+        for it in resumable_range(st, iterations, checkpoint):
+            train_recorded(st.trainer, st.rec, 1, first=it, bar=st.bar, snapshot=st.keep)
