@@ -54,8 +54,8 @@ def _batched_rate(
     task: str, num_envs: int, steps: int, threads: int, repeats: int
 ) -> tuple[float, int]:
     """(env steps/s, mean episode length in steps, or ``steps`` if no episode ended)."""
-    kind = envs.task_spec(task).kind
-    options = {"nthread": threads} if kind in ("mujoco", "go2") else {}
+    spec = envs.task_spec(task)
+    options = {"nthread": threads} if spec.mujoco_physics else {}
     env = envs.make_batched(task, num_envs, seed=0, **options)
     env.reset()
     rng = np.random.default_rng(0)
@@ -63,7 +63,7 @@ def _batched_rate(
     # (unbounded actions, MMSD-ref's, drawn from [-1, 1]; the Go2's from [-1, 1], module doc)
     low = np.where(np.isfinite(env.action_low), env.action_low, -1.0)
     high = np.where(np.isfinite(env.action_high), env.action_high, 1.0)
-    if kind == "go2":
+    if spec.kind == "go2":  # joint-target offsets (module docstring)
         low, high = -np.ones(env.act_dim), np.ones(env.act_dim)
     actions = rng.uniform(low, high, size=(steps, num_envs, env.act_dim))
     for t in range(min(10, steps)):  # warm-up
@@ -160,7 +160,7 @@ def bench_envs(
             "gymnasium_single_ratio": None,
             "mean_episode_steps": episode,
         }
-        if spec.kind in ("mujoco", "go2"):
+        if spec.mujoco_physics:
             limit = _physics_limit(task, num_envs, steps, threads, repeats, episode)
             rec.update(
                 physics_limit_steps_per_s=round(limit, 1),
@@ -185,11 +185,20 @@ def main(argv: Sequence[str] | None = None) -> int:
     p_env.add_argument("--threads", type=int, default=2, help="physics threads (both sides)")
     p_env.add_argument("--repeats", type=int, default=3, help="timings per measure; best kept")
     p_env.add_argument("--output", default=None, help="also write the JSON lines to this file")
-    p_mo = sub.add_parser("moppo", help="end-to-end MOPPO training speed, 6 tasks")
+    p_mo = sub.add_parser("moppo", help="end-to-end MOPPO training speed: 6 tasks, 1 task, "
+                          "1 task x 5 seeds batched, SB3's PPO; ratios and profiles")
     p_mo.add_argument("--tasks", nargs="+", default=["MO-HalfCheetah-v2", "MO-Humanoid-v2"],
                       metavar="TASK")
     p_mo.add_argument("--iterations", type=int, default=3, help="timed training iterations")
-    p_mo.add_argument("--threads", type=int, default=2, help="physics and torch threads")
+    p_mo.add_argument("--threads", type=int, default=2, help="physics threads")
+    p_mo.add_argument("--torch-threads", type=int, default=1,
+                      help="torch threads of the update (1: faster than 2 here, see the guide)")
+    p_mo.add_argument("--update-threads", type=int, default=1,
+                      help="2: each PPO minibatch as two groups of slots in two threads")
+    p_mo.add_argument("--repeats", type=int, default=3,
+                      help="interleaved (run, limit) pairs per row; medians kept")
+    p_mo.add_argument("--num-steps", type=int, default=None,
+                      help="rollout length per copy (default: the task's PGMORL setting)")
     p_mo.add_argument("--no-sb3", action="store_true", help="skip the SB3 comparison")
     p_mo.add_argument("--output", default=None, help="also write the JSON lines to this file")
     p_gp = sub.add_parser("gp", help="preference GP fit + predict, ours vs BoTorch")
@@ -200,9 +209,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     for task in getattr(args, "tasks", []):
         envs.task_spec(task)  # unknown ids fail before any timing
     numeric = {"envs": ("num_envs", "steps", "threads", "repeats"),
-               "moppo": ("iterations", "threads"), "gp": ("repeats",)}[args.what]
+               "moppo": ("iterations", "threads", "torch_threads", "update_threads", "repeats",
+                         "num_steps"),
+               "gp": ("repeats",)}[args.what]
     for name in numeric:
-        if getattr(args, name) < 1:
+        if getattr(args, name) is not None and getattr(args, name) < 1:
             parser.error(f"--{name.replace('_', '-')} must be >= 1")
     command = "python -m reproduce.benchmark " + " ".join(
         shlex.quote(a) for a in (sys.argv[1:] if argv is None else argv)
@@ -218,9 +229,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     else:
         from reproduce.bench_moppo import bench_moppo
 
-        if any(envs.task_spec(t).kind != "mujoco" for t in args.tasks):
-            parser.error("moppo: MuJoCo tasks only (the ratio needs a physics limit)")
-        records = bench_moppo(args.tasks, args.iterations, args.threads, sb3=not args.no_sb3)
+        if not all(envs.task_spec(t).mujoco_physics for t in args.tasks):
+            parser.error("moppo: MuJoCo-physics tasks only (the ratio needs a physics limit)")
+        records = bench_moppo(args.tasks, args.iterations, args.threads, sb3=not args.no_sb3,
+                              repeats=args.repeats, torch_threads=args.torch_threads,
+                              num_steps=args.num_steps, update_threads=args.update_threads)
     lines = []
     for rec in records:
         line = json.dumps({**rec, **context})

@@ -55,3 +55,18 @@ def test_preference_gp_fit_predict_speed(benchmark):
 
     mean, var = benchmark(fit_predict)
     assert mean.shape == (200,) and (var >= 0).all()
+
+
+def test_moppo_benchmark_rows_have_ratios_and_profiles(capsys):
+    code = benchmark.main(["moppo", "--tasks", "MO-Swimmer-v2", "--iterations", "1",
+                           "--repeats", "1", "--num-steps", "32", "--no-sb3"])
+    assert code == 0
+    rows = [json.loads(x) for x in capsys.readouterr().out.strip().splitlines()]
+    assert [r["label"] for r in rows] == ["6 tasks", "1 task", "1 task x 5 seeds batched"]
+    assert [r["copies"] for r in rows] == [24, 4, 20]
+    for r in rows:
+        assert {"task", "env_steps_per_s", "peak_rss_mb", "label"} <= set(r)
+        assert r["ratio"] == pytest.approx(  # one repeat: the ratio of the two, rounded
+            r["env_steps_per_s"] / r["physics_limit_steps_per_s"], rel=1e-2, abs=6e-4)
+        assert sum(r["profile"].values()) == pytest.approx(1.0, abs=0.01)
+        assert r["profile"]["physics"] > 0 and r["profile"]["update"] > 0

@@ -29,16 +29,21 @@ class Evaluator:
 
     Args:
         task_id: the task. K: slots. episodes: episodes per policy. seed: copy j of a slot is
-            seeded with seed + j, identically at every evaluation (common random numbers).
+            seeded with seed + j, identically at every evaluation (common random numbers); or
+            one seed per slot (slot k's copy j: seed_k + j, as a one-slot evaluator seeded
+            seed_k).
         env_options: options of the task's simulator (e.g. MMSD preset fields).
     """
 
-    def __init__(self, task_id: str, K: int, episodes: int, seed: int,
+    def __init__(self, task_id: str, K: int, episodes: int, seed: int | list[int],
                  env_options: dict | None = None) -> None:
-        self.K, self.episodes, self.seed = K, episodes, seed
-        self.sim = envs.make_batched(task_id, K * episodes, seed=seed, **(env_options or {}))
-        # slot k's episode j uses seed + j: tile the per-episode seeds across slots
-        self._seeds = np.tile(np.arange(episodes), K) + seed
+        seeds = np.broadcast_to(np.asarray(seed, dtype=np.int64), (K,))
+        self.K, self.episodes = K, episodes
+        self.seed = int(seeds[0])  # slot 0's (every slot's with one seed)
+        self.sim = envs.make_batched(task_id, K * episodes, seed=self.seed,
+                                     **(env_options or {}))
+        # slot k's episode j uses seed_k + j
+        self._seeds = (seeds[:, None] + np.arange(episodes)).reshape(-1)
         self.last_measures: dict[str, np.ndarray] = {}  # name → (K,), see the module docstring
 
     def _reset(self) -> np.ndarray:

@@ -45,18 +45,26 @@ def gae(rewards: np.ndarray, values: np.ndarray, next_values: np.ndarray,
     return adv, adv + values
 
 
-def scalarize_advantages(adv: np.ndarray, ret_std: np.ndarray, weights: np.ndarray) -> np.ndarray:
+def scalarize_advantages(adv: np.ndarray, ret_std: np.ndarray, weights: np.ndarray,
+                         per_slot: bool = False) -> np.ndarray:
     """PGMORL's scalar advantage: de-normalise per objective, weight, then standardise per slot.
 
     Args:
         adv: (T, K, n, m) per-objective advantages in normalised units (R − V).
         ret_std: (K, m) the reward scales sqrt(var + ε) of the return normalisers.
         weights: (K, m) advantage weights (the task weights, or Tchebycheff weights).
+        per_slot: compute each slot on its own contiguous (T, 1, n, m) copy, as a one-slot
+            trainer does (the same bits as that trainer; the summation order of the batched
+            reduction may differ from it in the last place).
 
     Returns:
         (T, K, n) standardised scalar advantages: A = w·(R − V)·std, then (A − mean)/(std + 1e-5)
         over each slot's batch.
     """
+    if per_slot:
+        return np.concatenate([
+            scalarize_advantages(np.ascontiguousarray(adv[:, k:k + 1]), ret_std[k:k + 1],
+                                 weights[k:k + 1]) for k in range(adv.shape[1])], axis=1)
     scalar = np.einsum("tknm,km->tkn", adv, ret_std * weights)
     mean = scalar.mean(axis=(0, 2), keepdims=True)
     std = scalar.std(axis=(0, 2), keepdims=True)

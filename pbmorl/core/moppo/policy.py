@@ -17,6 +17,7 @@ log-probabilities (K, n), values (K, n, m).
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numpy as np
 import torch
@@ -26,6 +27,9 @@ __all__ = ["PolicyPopulation", "Conditioned", "PARAM_NAMES"]
 PARAM_NAMES = ("a_w1", "a_b1", "a_w2", "a_b2", "a_w3", "a_b3", "log_std",
                "c_w1", "c_b1", "c_w2", "c_b2", "c_w3", "c_b3")
 _LOG_SQRT_2PI = 0.5 * math.log(2 * math.pi)
+# a group of slots' layers (:meth:`PolicyPopulation.layers`): name → (k, ...) view, and under
+# "log_std" the slots' slice (that layer is sliced at each use)
+Layers = dict[str, Any]
 
 
 def _orthogonal(fan_in: int, fan_out: int, gain: float, gen: torch.Generator) -> torch.Tensor:
@@ -42,11 +46,13 @@ class PolicyPopulation(torch.nn.Module):
 
     Args:
         K: slots. obs_dim, act_dim: sizes. m: objectives. hidden: layer width.
-        generator: torch generator for the initialisation. dtype: parameter precision.
+        generator: torch generator for the initialisation, or one per slot. dtype: parameter
+            precision.
     """
 
     def __init__(self, K: int, obs_dim: int, act_dim: int, m: int, hidden: int,
-                 generator: torch.Generator, dtype: torch.dtype = torch.float32) -> None:
+                 generator: torch.Generator | list[torch.Generator],
+                 dtype: torch.dtype = torch.float32) -> None:
         super().__init__()
         self.K, self.obs_dim, self.act_dim, self.m, self.hidden = K, obs_dim, act_dim, m, hidden
         self.dtype = dtype
@@ -61,10 +67,20 @@ class PolicyPopulation(torch.nn.Module):
             size = math.prod(self.shapes[name])
             self.offsets[name] = (off, off + size)
             off += size
+        self._sizes = [hi - lo for lo, hi in self.offsets.values()]
         self.flat = torch.nn.Parameter(torch.zeros(K, off, dtype=dtype))
         self._np = self.flat.detach().numpy()  # shares memory with the parameter
+        self._views: dict[str, torch.Tensor] = {}
+        self._views_key: tuple[int, bool] | None = None
+        gens = generator if isinstance(generator, list) else [generator] * K
         for k in range(K):
-            self.reinitialize(k, generator)
+            self.reinitialize(k, gens[k])
+
+    def __getstate__(self) -> dict:
+        """Pickled without the cached layer views (they belong to an autograd graph)."""
+        state = dict(super().__getstate__())
+        state["_views"], state["_views_key"] = {}, None
+        return state
 
     def __setstate__(self, state: dict) -> None:
         """Unpickled (a checkpoint): the numpy alias of the parameters is made again, since
@@ -73,9 +89,25 @@ class PolicyPopulation(torch.nn.Module):
         self._np = self.flat.detach().numpy()
 
     def view(self, name: str) -> torch.Tensor:
-        """Layer ``name`` of all slots as a (K, ...) view of the flat parameter (autograd-aware)."""
-        lo, hi = self.offsets[name]
-        return self.flat[:, lo:hi].view(self.K, *self.shapes[name])
+        """Layer ``name`` of all slots as a (K, ...) view of the flat parameter (autograd-aware).
+
+        All layers come from one ``torch.split`` of the flat parameter, made again whenever the
+        parameters change in place (an optimiser step) or the grad mode changes: between two
+        steps the forward passes share it, and backward assembles the (K, P) gradient with one
+        concatenation instead of one zero-padded copy per layer and use (the same values).
+        ``log_std`` is the exception: each call gets its own slice, as the log-density and the
+        entropy used it before, so that their gradients add in the same order (an entropy bonus
+        makes them three terms)."""
+        if name == "log_std":
+            lo, hi = self.offsets[name]
+            return self.flat[:, lo:hi].view(self.K, *self.shapes[name])
+        key = (self.flat._version, torch.is_grad_enabled())
+        if key != self._views_key:
+            parts = torch.split(self.flat, self._sizes, dim=1)
+            self._views = {n: p.view(self.K, *self.shapes[n])
+                           for n, p in zip(PARAM_NAMES, parts, strict=True)}
+            self._views_key = key
+        return self._views[name]
 
     def numpy_view(self, name: str) -> np.ndarray:
         """Layer ``name`` as a numpy view of the current parameters (no autograd)."""
@@ -95,29 +127,56 @@ class PolicyPopulation(torch.nn.Module):
                     self.dtype)
 
     # --- torch forward passes (used by the update) ------------------------------------------
-    def _mlp(self, prefix: str, x: torch.Tensor) -> torch.Tensor:
-        v = self.view
-        x = torch.tanh(torch.baddbmm(v(f"{prefix}_b1"), x, v(f"{prefix}_w1")))
-        x = torch.tanh(torch.baddbmm(v(f"{prefix}_b2"), x, v(f"{prefix}_w2")))
-        return torch.baddbmm(v(f"{prefix}_b3"), x, v(f"{prefix}_w3"))
+    def layers(self, slots: slice) -> Layers:
+        """Every layer of slots ``slots`` only, (k, ...) views of the flat parameter from one
+        split of its rows (autograd-aware; for an update of a group of slots in its own thread:
+        its backward touches no view another thread shares)."""
+        parts = torch.split(self.flat[slots], self._sizes, dim=1)
+        k = parts[0].shape[0]
+        out: Layers = {n: p.view(k, *self.shapes[n])
+                       for n, p in zip(PARAM_NAMES, parts, strict=True)}
+        out["log_std"] = slots  # a slice per use, as in :meth:`view`
+        return out
 
-    def mean(self, obs: torch.Tensor) -> torch.Tensor:
-        """Actor mean (K, n, act): the deterministic action of the evaluation protocol."""
-        return self._mlp("a", obs)
+    def _layer(self, name: str, layers: Layers | None) -> torch.Tensor:
+        if layers is None:
+            return self.view(name)
+        if name == "log_std":
+            lo, hi = self.offsets[name]
+            rows = self.flat[layers["log_std"], lo:hi]
+            return rows.view(rows.shape[0], *self.shapes[name])
+        return layers[name]
 
-    def value(self, obs: torch.Tensor) -> torch.Tensor:
+    def _mlp(self, prefix: str, x: torch.Tensor, layers: Layers | None
+             ) -> torch.Tensor:
+        def v(name: str) -> torch.Tensor:
+            return self._layer(f"{prefix}_{name}", layers)
+
+        x = torch.tanh(torch.baddbmm(v("b1"), x, v("w1")))
+        x = torch.tanh(torch.baddbmm(v("b2"), x, v("w2")))
+        return torch.baddbmm(v("b3"), x, v("w3"))
+
+    def mean(self, obs: torch.Tensor, layers: Layers | None = None
+             ) -> torch.Tensor:
+        """Actor mean (K, n, act): the deterministic action of the evaluation protocol
+        (``layers``: of a group of slots, :meth:`layers`; obs then (k, n, obs_dim))."""
+        return self._mlp("a", obs, layers)
+
+    def value(self, obs: torch.Tensor, layers: Layers | None = None
+              ) -> torch.Tensor:
         """Vector value (K, n, m), in the units of the normalised rewards."""
-        return self._mlp("c", obs)
+        return self._mlp("c", obs, layers)
 
-    def log_prob(self, mean: torch.Tensor, actions: torch.Tensor) -> torch.Tensor:
+    def log_prob(self, mean: torch.Tensor, actions: torch.Tensor,
+                 layers: Layers | None = None) -> torch.Tensor:
         """Diagonal-Gaussian log density of ``actions`` (K, n, act) → (K, n)."""
-        log_std = self.view("log_std")
+        log_std = self._layer("log_std", layers)
         z = (actions - mean) / log_std.exp()
         return (-0.5 * z * z - log_std - _LOG_SQRT_2PI).sum(-1)
 
-    def entropy(self) -> torch.Tensor:
+    def entropy(self, layers: Layers | None = None) -> torch.Tensor:
         """(K,) entropy of each slot's Gaussian (state-independent)."""
-        return (self.view("log_std")[:, 0] + 0.5 + _LOG_SQRT_2PI).sum(-1)
+        return (self._layer("log_std", layers)[:, 0] + 0.5 + _LOG_SQRT_2PI).sum(-1)
 
     # --- numpy forward passes (rollouts and evaluation) -------------------------------------
     def _mlp_np(self, prefix: str, x: np.ndarray) -> np.ndarray:

@@ -28,6 +28,7 @@ from pbmorl.core.moppo.optim import BatchedAdam
 from pbmorl.core.moppo.policy import Conditioned, PolicyPopulation
 from pbmorl.core.moppo.rollout import NonFiniteActionError, RolloutBuffer, RolloutCollector
 from pbmorl.core.moppo.slots import SlotState
+from pbmorl.core.moppo.streams import make_streams
 from pbmorl.core.moppo.update import (
     NonFiniteLossError,
     TransitionBatch,
@@ -38,9 +39,6 @@ from pbmorl.core.moppo.update import ppo_update as _ppo_update
 from pbmorl.core.weights import check_weights
 
 __all__ = ["MOPPO", "MOPPODivergedError", "IterationResult", "Rollout"]
-
-_EVAL_SEED_OFFSET = 1_000_003  # evaluation copies draw from a stream apart from training's
-
 
 class MOPPODivergedError(FloatingPointError):
     """A PPO loss or a policy's actions became non-finite; the message names the task, the slots
@@ -104,7 +102,8 @@ class MOPPO(SlotState):
         task_id: the environment.
         weights: (K, m) one weight vector per slot, on the simplex.
         config: hyperparameters (task defaults filled in).
-        seed: seeds initialisation, action noise, minibatches and the env copies.
+        seed: seeds initialisation, action noise, minibatches and the env copies; or one seed
+            per slot, each slot then a one-slot trainer's twin (:mod:`~.streams`).
         total_iterations: length of the linear learning-rate schedule, in iterations.
         env_options: options passed to the simulator (e.g. MMSD preset fields).
         nthread: physics threads of the simulator (default: all usable CPUs).
@@ -114,6 +113,8 @@ class MOPPO(SlotState):
             ``nthread``); e.g. ``{}`` evaluates on the task's own objectives a policy trained on a
             simulator option's scalar reward.
         eval_seed: seed of the evaluation copies (default: ``seed`` + 1,000,003).
+    ``update_threads`` (attribute, 1): 2 runs PPO's minibatches as two groups of slots in two
+    threads, the same numbers (:func:`pbmorl.core.moppo.update.ppo_update`).
 
     Extension points (public; peers subclass or configure MOPPO through these, never through its
     parts ``policy``, ``optimizer``, ``obs_norm``, ``ret_norm``, ``collector``, ``evaluator``):
@@ -142,8 +143,9 @@ class MOPPO(SlotState):
     """
 
     def __init__(self, task_id: str, weights: np.ndarray, config: MOPPOConfig | None = None,
-                 seed: int = 0, total_iterations: int = 1, env_options: dict | None = None,
-                 nthread: int | None = None, condition_dim: int = 0, keep_next_obs: bool = False,
+                 seed: int | list[int] = 0, total_iterations: int = 1,
+                 env_options: dict | None = None, nthread: int | None = None,
+                 condition_dim: int = 0, keep_next_obs: bool = False,
                  eval_env_options: dict | None = None, eval_seed: int | None = None) -> None:
         self.task_id = task_id
         self.spec = envs.task_spec(task_id)
@@ -160,14 +162,15 @@ class MOPPO(SlotState):
         self.iteration = 0
         torch.set_num_threads(self.cfg.torch_threads)
         self.dtype = torch.float32 if self.cfg.dtype == "float32" else torch.float64
-        self.generator = torch.Generator().manual_seed(int(seed))
+        self.streams = make_streams(seed, K)
+        self.generator = self.streams.generator
         options = dict(env_options or {})
         if self.spec.mujoco_physics and nthread is not None:
             options["nthread"] = nthread
         n = self.cfg.num_envs
         assert n is not None and self.cfg.gamma is not None
         self.n = n
-        sim = envs.make_batched(task_id, K * n, seed=int(seed), **options)
+        sim = envs.make_batched(task_id, K * n, seed=self.streams.seeds[0], **options)
         self.m = m = sim.n_obj
         self.weights = check_weights(weights, m).reshape(-1, m)
         self.obs_dim = sim.obs_dim
@@ -177,21 +180,23 @@ class MOPPO(SlotState):
         self.conditions = np.zeros((K, n, self.condition_dim))
         self.eval_conditions = np.zeros((K, 1, self.condition_dim))
         self.policy = PolicyPopulation(K, self.obs_dim + self.condition_dim, self.spec.act_dim,
-                                       m, self.cfg.hidden, self.generator, self.dtype)
+                                       m, self.cfg.hidden, self.streams.init_generators(K),
+                                       self.dtype)
         self.optimizer = BatchedAdam(list(self.policy.parameters()), eps=self.cfg.adam_eps)
         self.obs_norm = ObsNormalizer(K, self.obs_dim, self.cfg.obs_clip, self.cfg.norm_eps)
         self.ret_norm = ReturnNormalizer(K, n, m, self.cfg.gamma, self.cfg.reward_clip,
                                          self.cfg.norm_eps)
-        self.rng = np.random.default_rng(np.random.SeedSequence([int(seed), 1]))
-        self.collector = RolloutCollector(sim, K, n, self.obs_norm, self.ret_norm, self.rng)
+        self.rng = self.streams.rng
+        self.collector = RolloutCollector(sim, K, n, self.obs_norm, self.ret_norm, self.rng,
+                                          self.streams.copy_seeds(n))
         self.collector.keep_next_obs = bool(keep_next_obs)
         if eval_env_options is None:
             eval_env_options = {k: v for k, v in options.items() if k != "nthread"}
         self.evaluator = Evaluator(task_id, K, self.cfg.eval_episodes or 1,
-                                   int(seed) + _EVAL_SEED_OFFSET if eval_seed is None
-                                   else int(eval_seed), eval_env_options)
+                                   self.streams.eval_seeds(eval_seed), eval_env_options)
         self.last_objectives: np.ndarray | None = None
         self.scalarization = self.cfg.scalarization  # PBMORL-TCH switches it after seeding
+        self.update_threads = 1
 
     # --- sizes and read-only facts ----------------------------------------------------------
     @property
@@ -312,7 +317,8 @@ class MOPPO(SlotState):
         """The policy improvement of one iteration (override for another algorithm's): here PPO
         on the scalarised advantage (``scalarization``: weighted sum or Tchebycheff)."""
         scalar = scalarize_advantages(rollout.advantages, self.ret_norm.std,
-                                      self._advantage_weights(rollout.episodes_before))
+                                      self._advantage_weights(rollout.episodes_before),
+                                      per_slot=self.streams.per_slot)
         return self.ppo_update(self.transitions(rollout, self.to_slots(scalar)))
 
     def train_iteration(self) -> UpdateStats:
@@ -345,14 +351,16 @@ class MOPPO(SlotState):
     def minibatches(self, batch: TransitionBatch) -> Iterator[TransitionBatch]:
         """One epoch of ``num_minibatches`` minibatches of ``batch``, each slot's own permutation
         drawn from the trainer's generator (:meth:`TransitionBatch.get`)."""
-        return batch.get(self.cfg.num_minibatches, self.generator)
+        return batch.get(self.cfg.num_minibatches,
+                         self.streams.slot_generators or self.generator)
 
     def ppo_update(self, batch: TransitionBatch, envelope_beta: float | None = None
                    ) -> UpdateStats:
         """``update_epochs`` epochs of clipped PPO on ``batch`` at this iteration's learning rate
         (:func:`pbmorl.core.moppo.update.ppo_update`; ``envelope_beta``: its envelope loss)."""
         return _ppo_update(self.policy, self.optimizer, self.cfg, self.learning_rate(), batch,
-                           self.generator, envelope_beta)
+                           self.streams.slot_generators or self.generator, envelope_beta,
+                           self.update_threads)
 
     def log_prob(self, obs: torch.Tensor, actions: torch.Tensor) -> torch.Tensor:
         """(K, N) log π(a | s) under the current parameters (autograd), network inputs ``obs``

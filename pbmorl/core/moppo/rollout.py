@@ -14,6 +14,7 @@ import numpy as np
 from envs import BatchedEnv
 from pbmorl.core.moppo.normalize import ObsNormalizer, ReturnNormalizer
 from pbmorl.core.moppo.policy import PolicyPopulation
+from pbmorl.core.moppo.streams import SlotNormal
 
 __all__ = ["RolloutBuffer", "RolloutCollector", "NonFiniteActionError"]
 
@@ -66,17 +67,20 @@ class RolloutCollector:
         sim: a batched env with K × n copies.
         K, n: slots and copies per slot.
         obs_norm, ret_norm: the population's normalisers (updated during collection).
-        rng: numpy generator for the action noise.
+        rng: numpy generator for the action noise (or a per-slot
+            :class:`~pbmorl.core.moppo.streams.SlotNormal`).
+        seeds: the K × n copies' seeds (None: the simulator's own).
     """
 
     def __init__(self, sim: BatchedEnv, K: int, n: int, obs_norm: ObsNormalizer,
-                 ret_norm: ReturnNormalizer, rng: np.random.Generator) -> None:
+                 ret_norm: ReturnNormalizer, rng: np.random.Generator | SlotNormal,
+                 seeds: list[int] | None = None) -> None:
         if sim.num_envs != K * n:
             raise ValueError(f"simulator has {sim.num_envs} copies, expected K × n = {K * n}")
         self.sim, self.K, self.n = sim, K, n
         self.obs_norm, self.ret_norm = obs_norm, ret_norm
         self.rng = rng
-        self.raw_obs = sim.reset().reshape(K, n, -1)
+        self.raw_obs = sim.reset(seeds=seeds).reshape(K, n, -1)
         self.obs = obs_norm.normalize(self.raw_obs, update=True)
         # the latest ended episodes per slot (bounded, so long runs do not grow), and counts
         self.episode_returns: list[deque[np.ndarray]] = [deque(maxlen=_KEEP) for _ in range(K)]

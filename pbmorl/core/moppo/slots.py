@@ -71,7 +71,7 @@ class SlotState:
 
     def reinitialize(self, k: int) -> None:
         """Slot k gets a fresh random policy, fresh normalisers and optimiser state."""
-        self.policy.reinitialize(k, self.generator)
+        self.policy.reinitialize(k, self.streams.init_generators(self.K)[k])  # slot k's stream
         self.optimizer.reset_slot(k)
         for rms in (self.obs_norm.rms, self.ret_norm.rms):
             rms.mean[k], rms.var[k], rms.count[k] = 0.0, 1.0, 1e-4
