@@ -12,26 +12,10 @@ from typing import Any, Literal
 from envs import task_spec
 from envs.batched import default_threads
 
-__all__ = ["MOPPOConfig", "TASK_DEFAULTS", "config_from_dict", "WithMOPPO"]
+__all__ = ["MOPPOConfig", "config_from_dict", "WithMOPPO"]
 
-# PGMORL (mit-gfx/PGMORL scripts/*.py) per task: PPO processes, steps per process, γ, eval episodes.
-# MMSD: the PBMORL reference code's 512 steps × 1 process and clip 0.15 (mmsd.md §2).
-TASK_DEFAULTS: dict[str, dict[str, Any]] = {
-    "MO-Ant-v2": {"num_envs": 4},
-    "MO-HalfCheetah-v2": {"num_envs": 4},
-    "MO-Hopper-v2": {"num_envs": 4},
-    "MO-Hopper-v3": {"num_envs": 4},
-    "MO-Humanoid-v2": {"num_envs": 8, "gamma": 0.99, "eval_episodes": 6},
-    "MO-Swimmer-v2": {"num_envs": 4},
-    "MO-Walker2d-v2": {"num_envs": 4},
-    "MMSD-v1": {"num_envs": 1, "num_steps": 512, "clip_coef": 0.15},
-    # mmsd-ref draws s(0) at random: evaluate on 3 fixed seeds (as mmsd.md §8 does for MOIA)
-    "MMSD-ref-v1": {"num_envs": 1, "num_steps": 512, "clip_coef": 0.15, "eval_episodes": 3},
-    # Go2 (not in the paper; our choice): 8 copies × 1024 steps per task, legged_gym's γ 0.99,
-    # and the five test runs of §4.1.2 (its reset is random)
-    "Go2-v0": {"num_envs": 8, "num_steps": 1024, "gamma": 0.99, "eval_episodes": 5},
-    "Go2-5obj-v0": {"num_envs": 8, "num_steps": 1024, "gamma": 0.99, "eval_episodes": 5},
-}
+# a task's own settings (PGMORL's scripts; MMSD's reference code; ours for the Go2) are its
+# TaskSpec's ``moppo_defaults`` (envs/registry.py); these are the generic ones under them
 _GENERIC = {"num_envs": 4, "num_steps": 2048, "gamma": 0.995, "clip_coef": 0.2,
             "eval_episodes": 1}
 
@@ -86,9 +70,9 @@ class MOPPOConfig:
     torch_threads: int | None = None
 
     def resolve(self, task_id: str) -> MOPPOConfig:
-        """This config with the task's defaults filled in, validated."""
-        task_spec(task_id)
-        table = {**_GENERIC, **TASK_DEFAULTS.get(task_id, {}),
+        """This config with the task's defaults (its TaskSpec's ``moppo_defaults`` over the
+        generic ones) filled in, validated."""
+        table = {**_GENERIC, **task_spec(task_id).moppo_defaults,
                  "torch_threads": default_threads()}
         filled = {k: table[k] for k, v in asdict(self).items() if v is None and k in table}
         cfg = replace(self, **filled)
