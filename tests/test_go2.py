@@ -15,6 +15,7 @@ import pytest
 from envs import go2
 from envs.go2_model import (
     DEFAULT_Q,
+    FOOT_NAMES,
     HOME_Q,
     JOINT_NAMES,
     KD,
@@ -45,7 +46,8 @@ def test_model_sizes_and_joint_order(model):
     assert names == list(JOINT_NAMES)
     assert list(model.jnt_qposadr[1:]) == list(range(7, 19))
     assert model.opt.timestep == 0.005
-    assert model.opt.cone == mujoco.mjtCone.mjCONE_ELLIPTIC and model.opt.impratio == 100.0
+    # go2.md §8's fast contact (test_contact_settings); Menagerie's impratio is kept
+    assert model.opt.cone == mujoco.mjtCone.mjCONE_PYRAMIDAL and model.opt.impratio == 100.0
 
 
 def test_joint_ranges_and_dynamics(model):
@@ -75,7 +77,7 @@ def test_total_mass_and_feet(model):
     for leg in ("FL", "FR", "RL", "RR"):
         g = model.geom(leg)
         assert g.type[0] == mujoco.mjtGeom.mjGEOM_SPHERE and g.size[0] == pytest.approx(0.022)
-        assert g.condim[0] == 6 and g.priority[0] == 1
+        assert g.condim[0] == 3 and g.priority[0] == 1  # 6 with contact="menagerie"
         assert g.friction == pytest.approx([0.8, 0.02, 0.01])
         assert g.solimp[:3] == pytest.approx([0.015, 1.0, 0.031])
         assert model.geom_bodyid[g.id] == model.body(f"{leg}_calf").id
@@ -113,6 +115,20 @@ def test_motor_actuation():
     assert (m.actuator_biastype == mujoco.mjtBias.mjBIAS_NONE).all()
     with pytest.raises(ValueError, match="actuation"):
         go2_spec(actuation="servo")  # type: ignore[arg-type]
+
+
+def test_contact_settings():
+    """The default is go2.md §8's fast contact: a pyramidal cone and condim-3 feet (go2_mjx.xml,
+    Playground); ``contact="menagerie"`` keeps go2.xml's elliptic cone and condim-6 feet."""
+    fast, menagerie = build_go2(), build_go2(contact="menagerie")
+    feet = [mujoco.mj_name2id(fast, mujoco.mjtObj.mjOBJ_GEOM, n) for n in FOOT_NAMES]
+    assert fast.opt.cone == mujoco.mjtCone.mjCONE_PYRAMIDAL
+    assert menagerie.opt.cone == mujoco.mjtCone.mjCONE_ELLIPTIC
+    assert list(fast.geom_condim[feet]) == [3] * 4 and list(menagerie.geom_condim[feet]) == [6] * 4
+    others = np.setdiff1d(np.arange(fast.ngeom), feet)
+    np.testing.assert_array_equal(fast.geom_condim[others], menagerie.geom_condim[others])
+    with pytest.raises(ValueError, match="contact"):
+        go2_spec(contact="soft")  # type: ignore[arg-type]
 
 
 def test_standing_height_under_pd(model):
@@ -370,7 +386,7 @@ def test_contact_sensors_match_mj_contact_force():
     m, d = env.model, env.data
     feet = {m.geom(f).id for f in ("FL", "FR", "RL", "RR")}
     seen_base = seen_leg = False
-    for _ in range(60):
+    for _ in range(120):  # the fast contact's legs first touch at step 83 of this sequence
         env.step(rng.uniform(-8, 8, 12))
         mujoco.mj_forward(m, d)  # contacts and sensors of the same state
         gf = _contact_forces_by_geom(m, d)

@@ -140,8 +140,9 @@ def test_evaluator_measures_pool_every_step():
         np.testing.assert_allclose(ev.last_measures["speed"][k], np.mean(vx), atol=1e-12)
         np.testing.assert_allclose(ev.last_measures["torque"][k], np.mean(tau), atol=1e-9)
         assert ev.last_measures["survived"][k] == pytest.approx(np.mean(lengths) / 1000)
-    # holding the default pose costs about ‖τ‖₂ ≈ 12.6 N·m (go2.md §7 reference)
-    assert 10.0 < ev.last_measures["torque"][0] < 15.0
+    # holding the default pose costs about ‖τ‖₂ ≈ 12.6 N·m under Menagerie's contact (go2.md §7
+    # reference) and ≈ 15.0 N·m under the fast contact (condim-3 feet, pyramidal cone)
+    assert 10.0 < ev.last_measures["torque"][0] < 16.0
 
 
 def test_profile_utilities_by_hand():
