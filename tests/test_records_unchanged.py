@@ -5,7 +5,9 @@ before the shared core (issue 20) was built (commit 88abdd8, smoke budget, paper
 1 torch thread): every algorithm on MO-Swimmer-v2 and MMSD-v1 where it applies, with the columns
 of Tables 6, 7, 8, 10, 11 and 12 (PBMORL's variants), and the Go2 peers on Go2-v0. A
 refactor must reproduce them field by field; only the wall times (whole run and per phase) may
-differ. If a change means to alter behaviour, regenerate them with
+differ. The three Go2 records were regenerated once, deliberately, when the Go2 model took go2.md
+§8's fast contact (pyramidal cone, condim-3 feet; issue 23), after the shared core had been
+checked against the old ones. If a change means to alter behaviour, regenerate them with
 ``python -m tests.test_records_unchanged --write`` and say why in the commit.
 """
 
