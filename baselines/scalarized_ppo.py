@@ -91,7 +91,7 @@ class ScalarizedPPO(AlgorithmBase):
             cfg = ScalarizedPPOConfig(cfg.reward, tuple(cfg.weights), cfg.eval_every, cfg.moppo)
         cfg.validate()
         spec = envs.task_spec(task_id)
-        if spec.kind != "go2" or spec.n_obj != 2:
+        if not self.applies_to(spec.kind) or spec.n_obj != 2:
             raise ValueError(f"Scalarized PPO is the Go2 baseline of Table 1: it runs on Go2-v0, "
                              f"not {task_id!r}")
         moppo_cfg = cfg.moppo.resolve(task_id)
