@@ -49,7 +49,16 @@ from pbmorl.core.decision import QueryContext, ask, wants_context
 from pbmorl.core.interface import AlgorithmBase, Budget, RunResult
 from pbmorl.core.moppo import MOPPO, MOPPOConfig, WithMOPPO
 from pbmorl.core.recording import RunRecorder, slot_snapshots
-from pbmorl.core.run import iterations_for, progress_bar, record_step, stops_keep_partial
+from pbmorl.core.run import (
+    Resumable,
+    checkpoint_for,
+    iterations_for,
+    record_step,
+    resumable_range,
+    resume_or_start,
+    resumed_bar,
+    stops_keep_partial,
+)
 from pbmorl.core.weights import das_dennis
 from pbmorl.preference.gp import EvidenceSelectedGP, PreferenceGP
 from pbmorl.stored import StoredPopulation
@@ -193,8 +202,8 @@ class _Plan:
         return cls(weights, moppo_cfg, iterations, seeding, round_iters, schedule)
 
 
-@dataclass
-class _Run:
+@dataclass(eq=False)
+class _Run(Resumable):
     """The state of one PBMORL run, shared by its phases (seed, elicit, translate, train)."""
 
     cfg: PBMORLConfig
@@ -220,16 +229,13 @@ class _Run:
     measured: dict[tuple[float, ...], dict] = field(default_factory=dict)
     keep_policy: Any = None  # the recorder's slot snapshots (EP policies)
     next_round: int = 0  # the loop position a checkpoint resumes from
+    transient = ("bar", "keep_policy")  # not pickled: remade by ready()
 
-    def __getstate__(self) -> dict[str, Any]:  # a checkpoint: the bar and closure are remade
-        return {k: v for k, v in self.__dict__.items() if k not in ("bar", "keep_policy")}
-
-    def resumed(self, progress: bool) -> _Run:
-        """After loading from a checkpoint: a progress bar from where the run is, and the
-        recorder's snapshot function over the restored trainer."""
-        self.bar = progress_bar(self.plan.iterations,
-                                f"PBMORL {self.task_id} seed {self.rec.seed}", progress)
-        self.bar.update(self.it)
+    def ready(self, progress: bool) -> _Run:
+        """Fresh or loaded from a checkpoint: a progress bar from where the run is, and the
+        recorder's snapshot function over the trainer."""
+        self.bar = resumed_bar(self.plan.iterations,
+                               f"PBMORL {self.task_id} seed {self.rec.seed}", progress, self.it)
         self.keep_policy = slot_snapshots(self.trainer, self.cfg.env_options)
         return self
 
@@ -255,23 +261,16 @@ class PBMORL(AlgorithmBase):
         if decision_maker is None:
             raise ValueError("PBMORL needs a decision maker "
                              "(e.g. pbmorl.core.decision.SimulatedDM)")
-        if checkpoint is not None and wants_context(decision_maker):
-            checkpoint = None
-        st = checkpoint.load() if checkpoint is not None else None
-        if st is not None:
-            st = st.resumed(progress)
-        else:
-            st = self._setup(task_id, budget, seed, decision_maker, cfg, progress)
+        checkpoint = checkpoint_for(checkpoint, decision_maker)
+        st = resume_or_start(checkpoint, lambda: self._setup(
+            task_id, budget, seed, decision_maker, cfg, progress)).ready(progress)
         with stops_keep_partial(st.rec, st.bar):
             if st.it < st.plan.seeding:
                 self._seed(st)
                 if checkpoint is not None:
                     checkpoint.maybe_save(st)
-            for r in range(st.next_round, len(st.plan.round_iters)):
+            for r in resumable_range(st, len(st.plan.round_iters), checkpoint, "next_round"):
                 self._round(st, r, st.plan.round_iters[r])
-                st.next_round = r + 1
-                if checkpoint is not None:
-                    checkpoint.maybe_save(st)
             if st.with_context:  # the end: the EP as it stands, no pair
                 st.decision_maker.receive_context(self._context(st, None))
         return st.rec.result()
@@ -292,15 +291,13 @@ class PBMORL(AlgorithmBase):
                           "last_round_iterations": plan.round_iters[-1],
                           "query_schedule": plan.schedule.tolist(), "predictions": [],
                           "ep_pruned": []})
-        bar = progress_bar(plan.iterations, f"{self.name} {task_id} seed {seed}", progress)
         return _Run(cfg, plan, task_id, trainer, rec,
                     np.random.default_rng(np.random.SeedSequence([seed, 7])),
                     _make_model(cfg, seed),
-                    StoredPopulation(m, cfg.buffer_size, cfg.buffer_directions), bar,
+                    StoredPopulation(m, cfg.buffer_size, cfg.buffer_directions), None,
                     decision_maker, F_now=np.zeros((K, m)), lineage=np.arange(K), next_id=K,
                     seen_lo=np.full(m, np.inf), seen_hi=np.full(m, -np.inf),
-                    with_context=wants_context(decision_maker),
-                    keep_policy=slot_snapshots(trainer, cfg.env_options))
+                    with_context=wants_context(decision_maker))
 
     def _seed(self, st: _Run) -> None:
         """§3.1: the seeding iterations; the policies seeding ends with are the first
