@@ -45,7 +45,7 @@ import envs
 from pbmorl.consult import PreferenceData, random_pair, select_pair
 from pbmorl.core.archive import prune_by_utility
 from pbmorl.core.checkpoint import Checkpoint
-from pbmorl.core.decision import QueryContext, ask, wants_context
+from pbmorl.core.decision import QueryContext, ask, final_choice, wants_context
 from pbmorl.core.interface import AlgorithmBase, Budget, RunResult
 from pbmorl.core.moppo import MOPPO, MOPPOConfig, WithMOPPO
 from pbmorl.core.recording import RunRecorder, slot_snapshots
@@ -254,8 +254,9 @@ class PBMORL(AlgorithmBase):
             checkpoint: Checkpoint | None = None) -> RunResult:
         """One run; with ``checkpoint`` the state is saved after seeding and after rounds
         (:mod:`pbmorl.core.checkpoint`) and a run that finds one resumes from it, with the
-        checkpoint's copy of the (simulated) decision maker. A context-aware DM (the browser
-        page) is never checkpointed: its session replays instead."""
+        checkpoint's copy of the (simulated) decision maker. A DM that is not ``checkpointable``
+        (the browser page) turns checkpoints off: its session replays instead. A DM's final
+        choice (the Go2 profiles' ``choice``) goes into ``extra["chosen"]``."""
         cfg = PBMORLConfig.coerce(config)
         cfg.validate()
         if decision_maker is None:
@@ -273,6 +274,9 @@ class PBMORL(AlgorithmBase):
                 self._round(st, r, st.plan.round_iters[r])
             if st.with_context:  # the end: the EP as it stands, no pair
                 st.decision_maker.receive_context(self._context(st, None))
+                choice = final_choice(st.decision_maker)  # this run's DM (a checkpoint's copy)
+                if choice is not None:
+                    st.rec.extra["chosen"] = choice
         return st.rec.result()
 
     def _setup(self, task_id: str, budget: Budget, seed: int, decision_maker: Any,

@@ -130,9 +130,6 @@ def execute(spec: RunSpec, threads: int = 1, checkpoint: str | None = None,
         result = err.result
     finally:
         torch.set_num_threads(before)
-    choice = getattr(dm, "choice", None)  # the policy a DM picked at the end (Go2 profiles)
-    if choice is not None:
-        result.extra["chosen"] = choice
     result.extra["run_spec"] = spec.to_dict()
     result.extra["run_spec_hash"] = spec.spec_hash
     return result

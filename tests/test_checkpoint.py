@@ -135,3 +135,44 @@ def test_saves_are_spaced_by_every_s(tmp_path):
     assert ck.maybe_save({"a": 1}) and ck.saves == 1
     ck.remove()
     assert not (tmp_path / "c").exists()
+
+
+def _go2_pbmorl(checkpoint: Checkpoint | None = None):
+    """PBMORL on the Go2 with a profile DM (wants each query's context, chooses at the end)."""
+    from pbmorl.core.go2_profiles import Go2ProfileDM
+    moppo = {**TINY, "eval_episodes": 1}
+    return registry.algorithm_class("PBMORL")().run(
+        "Go2-v0", Budget(6 * 128 * 4), 2, Go2ProfileDM("moderate"),
+        {"moppo": moppo, "n_queries": 2, "iterations_per_round": 1}, progress=False,
+        checkpoint=checkpoint)
+
+
+def test_a_killed_go2_run_with_a_profile_dm_resumes_to_the_same_choice(tmp_path):
+    whole = _strip(json.loads(_go2_pbmorl().to_json()))
+    path, identity = tmp_path / "run.ckpt", {"algorithm": "PBMORL", "task": "Go2-v0"}
+    with pytest.raises(_Killed):
+        _go2_pbmorl(_DiesAfter(path, identity, 2))
+    resumed = Checkpoint(path, identity, every_s=0.0)
+    again = _strip(json.loads(_go2_pbmorl(resumed).to_json()))
+    assert resumed.saves >= 1  # it resumed and went on saving
+    assert "chosen" in whole["extra"] and whole["extra"]["chosen"]["profile"] == "moderate"
+    assert again == whole  # the choice of the checkpoint's copy of the DM is in the record
+
+
+def test_only_a_dm_that_is_not_checkpointable_turns_checkpoints_off(tmp_path):
+    from pbmorl.core.go2_profiles import Go2ProfileDM
+    from pbmorl.core.run import checkpoint_for
+
+    ck = Checkpoint(tmp_path / "c", {"x": 1})
+
+    class Live:
+        wants_context, checkpointable = True, False
+
+        def receive_context(self, ctx) -> None: ...
+
+    assert checkpoint_for(ck, Go2ProfileDM("high")) is ck  # wants context, can be pickled
+    assert checkpoint_for(ck, SimulatedDM(prefers_objective(0))) is ck
+    assert checkpoint_for(ck, None) is ck
+    assert checkpoint_for(ck, Live()) is None
+    from pbmorl.interactive.dm import WebDM
+    assert WebDM.checkpointable is False  # the browser page's run replays its session instead

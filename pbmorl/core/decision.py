@@ -23,7 +23,8 @@ import numpy as np
 
 __all__ = ["Answer", "DecisionMaker", "SimulatedDM", "ConsoleDM", "DecisionMakerStopped",
            "prefers_objective", "fuzzy_preference", "ObjectiveUtility", "LinearUtility", "ask",
-           "a_priori_weights", "QueryContext", "wants_context"]
+           "a_priori_weights", "QueryContext", "wants_context",
+           "checkpointable", "final_choice"]
 
 
 class Answer(IntEnum):
@@ -87,6 +88,21 @@ def wants_context(dm: object) -> bool:
     ``receive_context`` method)."""
     return getattr(dm, "wants_context", False) is True and callable(
         getattr(dm, "receive_context", None))
+
+
+def checkpointable(dm: object) -> bool:
+    """Whether a run may pickle ``dm`` into its checkpoints: true unless it sets
+    ``checkpointable = False`` (a live session, such as the browser page, replays its logged
+    answers instead of being restored)."""
+    return getattr(dm, "checkpointable", True) is not False
+
+
+def final_choice(dm: object) -> dict[str, Any] | None:
+    """The policy ``dm`` chose from the final context (its ``choice``: the Go2 profiles), or None.
+    The run puts it into its record (``extra["chosen"]``), so a resumed run reports the choice of
+    the checkpoint's copy of the decision maker."""
+    choice = getattr(dm, "choice", None)
+    return choice if isinstance(choice, dict) else None
 
 
 def ask(dm: DecisionMaker, F1: np.ndarray, F2: np.ndarray) -> Answer:

@@ -39,7 +39,7 @@ from typing import TYPE_CHECKING, Any, ClassVar, TypeVar
 
 from tqdm import tqdm
 
-from pbmorl.core.decision import wants_context
+from pbmorl.core.decision import checkpointable
 from pbmorl.core.recording import STOPS, RunRecorder, SlotSnapshot, slot_snapshots
 
 if TYPE_CHECKING:
@@ -164,9 +164,9 @@ class RunState(Resumable):
 
 
 def checkpoint_for(checkpoint: Checkpoint | None, decision_maker: Any) -> Checkpoint | None:
-    """``checkpoint``, or None where ``decision_maker`` wants each query's context (the browser
-    page): a live session replays its answers instead of being pickled."""
-    return None if decision_maker is not None and wants_context(decision_maker) else checkpoint
+    """``checkpoint``, or None where ``decision_maker`` may not be pickled (``checkpointable =
+    False``: the browser page's live session replays its answers instead)."""
+    return None if decision_maker is not None and not checkpointable(decision_maker) else checkpoint
 
 
 def resume_or_start(checkpoint: Checkpoint | None, start: Callable[[], S]) -> S:

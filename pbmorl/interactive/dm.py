@@ -1,11 +1,12 @@
 """The web decision maker: PBMORL's DecisionMaker protocol answered on the page.
 
 :class:`WebDM` declares ``wants_context`` so PBMORL gives it the query's context
-(:class:`pbmorl.core.decision.QueryContext`). ``compare`` answers logged queries from the session's
-log (catching up, nothing shown), and otherwise stores both policies (``.npz``, the MOPPO
-snapshot format) and their rollout videos in ``queries/qNNN/``, shows the question and blocks
-until the page answers; a closed session raises :class:`DecisionMakerStopped`. The final context
-stores the preferred policies: the EP's ``top`` best by the model's predicted mean.
+(:class:`pbmorl.core.decision.QueryContext`), and ``checkpointable = False``: a run with it keeps
+no checkpoint, as the session's answer log is what resumes it. ``compare`` answers logged queries
+from the session's log (catching up, nothing shown), and otherwise stores both policies (``.npz``,
+the MOPPO snapshot format) and their rollout videos in ``queries/qNNN/``, shows the question and
+blocks until the page answers; a closed session raises :class:`DecisionMakerStopped`. The final
+context stores the preferred policies: the EP's ``top`` best by the model's predicted mean.
 """
 
 from __future__ import annotations
@@ -59,6 +60,7 @@ class WebDM:
     """
 
     wants_context = True
+    checkpointable = False  # the session's log replays a resumed run
 
     def __init__(self, session: Session, state: SessionState, top: int = 3,
                  video: dict | None = None) -> None:
