@@ -5,24 +5,28 @@ training env steps each run spends under the budget's protocol, :attr:`RunSpec.t
 counts the runs whose record is already present as done (they are loaded, not retrained), and
 estimates the wall time of the rest from a short speed check on this machine:
 
-- **Task speed**: one real MOPPO iteration (one slot, the grid's MOPPO settings for the task,
-  evaluation after it, as every MOPPO-based algorithm does) on each task of the pending runs:
-  env steps per second over training *and* evaluation steps, and the evaluation steps per
-  training step.
+- **Task speed**: one real MOPPO iteration of K slots (the run's K, its MOPPO settings on its
+  task), training and its evaluation timed apart: training env steps per second, evaluation env
+  steps per second, and the evaluation steps per training step. K matters: batching K slots of
+  few copies is much cheaper per step than one slot, of many copies hardly (the smoke budget's
+  2 copies a slot against go2-walk's 256), so a factor measured at one K does not carry over.
 - **Algorithm factor**: each algorithm of the pending runs runs once, for real
   (:func:`reproduce.runner.execute`, no record written), as its column at the ``smoke`` budget on
   the cheapest task of each task kind it has (``probe``). Its factor is the probe's wall time over
-  what plain MOPPO would take for the probe's training and evaluation steps on that task; its
-  evaluation share is the probe's evaluation steps per training step over MOPPO's there.
+  what MOPPO with the probe's K would take for the probe's training and evaluation steps there;
+  its evaluation share is the probe's evaluation steps per training step over that MOPPO's.
 
 A pending run on task t is then estimated as
-``factor × (train + eval) / rate_t`` with ``train`` its training env steps and
+``factor × (train / train_rate_t + eval / eval_rate_t)`` with ``train`` its training env steps and
 ``eval = train × share × eval-per-train_t`` (the algorithm's evaluation share moved to task t by
-MOPPO's). Early-terminating tasks evaluate untrained policies in the speed check, so a budget that
-trains them to walk evaluates longer episodes than estimated. Runs are scheduled longest-first
-over the workers (one core each): on this machine over ``--workers`` (default its usable CPUs),
-and with ``--cores N`` over an N-core Ray cluster too (Graham's LPT rule, makespan at most 4/3 of
-the optimum; Graham 1969, "Bounds on multiprocessing timing anomalies").
+MOPPO's). The speed check evaluates untrained policies, which fall early on tasks that terminate
+(the Go2, Hopper, Walker2d, Ant, Humanoid), so the plan gives two figures: evaluation episodes as
+short as in the check (``low``), and every test episode running to the horizon (``high``, what
+policies that learned to walk or stand cost; on tasks that never terminate early both agree).
+Runs are scheduled longest-first over the workers (one core each): on this machine over
+``--workers`` (default its usable CPUs), and with ``--cores N`` over an N-core Ray cluster too
+(Graham's LPT rule, makespan at most 4/3 of the optimum; Graham 1969, "Bounds on
+multiprocessing timing anomalies").
 """
 
 from __future__ import annotations
@@ -72,21 +76,35 @@ class ColumnCost:
 
 @dataclass(frozen=True)
 class Speed:
-    """One measured MOPPO iteration on ``task``: seconds, training and evaluation env steps."""
+    """One measured MOPPO iteration of ``K`` slots on ``task``: training and evaluation each
+    timed (seconds) with their env steps, and ``full_eval_steps``, the evaluation steps of
+    policies whose every test episode runs to the horizon (K × episodes × horizon)."""
 
     task: str
-    seconds: float
+    K: int
+    train_seconds: float
     train_steps: int
+    eval_seconds: float
     eval_steps: int
+    full_eval_steps: int
 
     @property
-    def rate(self) -> float:
-        """Env steps (training + evaluation) per second."""
-        return (self.train_steps + self.eval_steps) / max(self.seconds, 1e-9)
+    def train_rate(self) -> float:
+        """Training env steps per second."""
+        return self.train_steps / max(self.train_seconds, 1e-9)
 
     @property
-    def eval_per_train(self) -> float:
-        return self.eval_steps / max(self.train_steps, 1)
+    def eval_rate(self) -> float:
+        """Evaluation env steps per second."""
+        return self.eval_steps / max(self.eval_seconds, 1e-9)
+
+    def eval_per_train(self, full: bool = False) -> float:
+        """Evaluation env steps per training step: as measured, or (``full``) at the horizon."""
+        return (self.full_eval_steps if full else self.eval_steps) / max(self.train_steps, 1)
+
+    def seconds(self, train: float, evals: float) -> float:
+        """MOPPO's wall seconds for ``train`` training and ``evals`` evaluation env steps."""
+        return train / self.train_rate + evals / self.eval_rate
 
 
 @dataclass(frozen=True)
@@ -101,10 +119,10 @@ class Probe:
 
 @dataclass
 class SpeedCheck:
-    """The speed check's measurements: MOPPO per (task, MOPPO settings) and a probe per
+    """The speed check's measurements: MOPPO per (task, MOPPO settings, K) and a probe per
     (algorithm, task kind); ``seconds`` it took."""
 
-    speeds: dict[tuple[str, str], Speed] = field(default_factory=dict)
+    speeds: dict[tuple[str, str, int], Speed] = field(default_factory=dict)
     probes: dict[tuple[str, str], Probe] = field(default_factory=dict)
     seconds: float = 0.0
 
@@ -146,30 +164,37 @@ def _moppo_of(spec: RunSpec, runs: Sequence[PlannedRun]) -> dict:
     return {}
 
 
-def _key(task: str, moppo: dict) -> tuple[str, str]:
-    return task, json.dumps(moppo, sort_keys=True)
+def _key(spec: RunSpec, runs: Sequence[PlannedRun]) -> tuple[str, str, int]:
+    """(task, MOPPO settings as JSON, K): what a spec's MOPPO speed is measured with."""
+    K = registry.parallel_policies(spec.algorithm, spec.task_id, spec.config)
+    return spec.task_id, json.dumps(_moppo_of(spec, runs), sort_keys=True), K
 
 
-def moppo_speed(task: str, moppo: dict, seed: int = 0) -> Speed:
-    """Time one MOPPO iteration (one slot on the first objective, training then evaluation) on
-    ``task`` with the MOPPO overrides ``moppo``; the trainer's construction is not timed."""
+def moppo_speed(task: str, moppo: dict, K: int = 1, seed: int = 0) -> Speed:
+    """Time one MOPPO iteration of ``K`` slots (all on the first objective) on ``task`` with the
+    MOPPO overrides ``moppo``: its training, then its evaluation; the trainer's construction is
+    not timed."""
     import numpy as np
     import torch
 
     from pbmorl.core.moppo import MOPPO, MOPPOConfig
 
-    m = envs.task_spec(task).n_obj
+    spec = envs.task_spec(task)
     cfg = MOPPOConfig(**moppo).resolve(task)
     before = torch.get_num_threads()
     torch.set_num_threads(cfg.torch_threads or 1)
     try:
-        trainer = MOPPO(task, np.eye(m)[:1], cfg, seed=seed, total_iterations=1)
+        trainer = MOPPO(task, np.tile(np.eye(spec.n_obj)[:1], (K, 1)), cfg, seed=seed,
+                        total_iterations=1)
         t0 = time.perf_counter()
-        step = trainer.step()
-        seconds = time.perf_counter() - t0
+        trainer.train_iteration()
+        t1 = time.perf_counter()
+        _, eval_steps = trainer.evaluate()
+        t2 = time.perf_counter()
     finally:
         torch.set_num_threads(before)
-    return Speed(task, seconds, int(trainer.steps_per_iteration), int(step.eval_env_steps))
+    return Speed(task, K, t1 - t0, int(trainer.steps_per_iteration), t2 - t1, int(eval_steps),
+                 K * int(cfg.eval_episodes) * int(spec.horizon))
 
 
 def _probe_tasks(runs: Sequence[PlannedRun], check: SpeedCheck) -> list[tuple[tuple[str, str],
@@ -181,8 +206,8 @@ def _probe_tasks(runs: Sequence[PlannedRun], check: SpeedCheck) -> list[tuple[tu
     for r in runs:
         if r.done:
             continue
-        speed = check.speeds[_key(r.spec.task_id, _moppo_of(r.spec, runs))]
-        cost = (1.0 + speed.eval_per_train) / speed.rate
+        speed = check.speeds[_key(r.spec, runs)]
+        cost = speed.seconds(1.0, speed.eval_per_train())
         key = (r.spec.algorithm, envs.task_spec(r.spec.task_id).kind)
         if key not in best or cost < best[key][0]:
             best[key] = (cost, r.probe)
@@ -201,9 +226,9 @@ def speed_check(runs: Sequence[PlannedRun], seconds: float = CHECK_S) -> SpeedCh
     t0, check = time.perf_counter(), SpeedCheck()
     pending = [r for r in runs if not r.done]
     for r in pending + [_as_planned(r) for r in pending]:
-        key = _key(r.spec.task_id, _moppo_of(r.spec, runs))
+        key = _key(r.spec, runs)
         if key not in check.speeds:
-            check.speeds[key] = moppo_speed(key[0], json.loads(key[1]))
+            check.speeds[key] = moppo_speed(key[0], json.loads(key[1]), key[2])
     for key, spec in _probe_tasks(runs, check):
         if time.perf_counter() - t0 > seconds:
             break
@@ -222,17 +247,19 @@ def _as_planned(run: PlannedRun) -> PlannedRun:
 
 def _factor(probe: Probe | None, check: SpeedCheck, runs: Sequence[PlannedRun]
             ) -> tuple[float, float]:
-    """(wall-time factor, evaluation share) of a probe against plain MOPPO on its task."""
+    """(wall-time factor, evaluation share) of a probe against MOPPO of its K on its task."""
     if probe is None:
         return 1.0, 1.0
-    speed = check.speeds[_key(probe.spec.task_id, _moppo_of(probe.spec, runs))]
-    share = (probe.eval_steps / max(probe.train_steps, 1)) / max(speed.eval_per_train, 1e-9)
-    moppo_s = (probe.train_steps + probe.eval_steps) / speed.rate
+    speed = check.speeds[_key(probe.spec, runs)]
+    share = (probe.eval_steps / max(probe.train_steps, 1)) / max(speed.eval_per_train(), 1e-9)
+    moppo_s = speed.seconds(probe.train_steps, probe.eval_steps)
     return probe.seconds / max(moppo_s, 1e-9), share
 
 
-def estimate_s(run: PlannedRun, check: SpeedCheck, runs: Sequence[PlannedRun]) -> float:
-    """The estimated wall seconds of ``run`` on one core (module docstring); 0 when done."""
+def estimate_s(run: PlannedRun, check: SpeedCheck, runs: Sequence[PlannedRun],
+               full_eval: bool = False) -> float:
+    """The estimated wall seconds of ``run`` on one core (module docstring): test episodes as
+    short as in the speed check, or (``full_eval``) all running to the horizon; 0 when done."""
     if run.done:
         return 0.0
     spec = run.spec
@@ -240,10 +267,9 @@ def estimate_s(run: PlannedRun, check: SpeedCheck, runs: Sequence[PlannedRun]) -
     probe = check.probes.get((spec.algorithm, kind)) or next(
         (p for (a, _), p in check.probes.items() if a == spec.algorithm), None)
     factor, share = _factor(probe, check, runs)
-    speed = check.speeds[_key(spec.task_id, _moppo_of(spec, runs))]
+    speed = check.speeds[_key(spec, runs)]
     train = spec.total_env_steps
-    evals = train * share * speed.eval_per_train
-    return factor * (train + evals) / speed.rate
+    return factor * speed.seconds(train, train * share * speed.eval_per_train(full_eval))
 
 
 def schedule(durations: Sequence[float], cores: int) -> tuple[float, list[list[int]]]:
@@ -283,27 +309,38 @@ def brief(name: str, runs: Sequence[PlannedRun]) -> str:
 
 def format_plan(name: str, runs: Sequence[PlannedRun], check: SpeedCheck, workers: int,
                 cores: int | None = None) -> str:
-    """The whole plan: :func:`brief`, each column's estimated core time, the speed check's
-    measurements, and the estimated wall time over ``workers`` here and ``cores`` on Ray."""
-    est = [estimate_s(r, check, runs) for r in runs]
+    """The whole plan: :func:`brief`, the speed check's measurements, each column's estimated
+    core time and the estimated wall time over ``workers`` here and ``cores`` on Ray, each as
+    low–high (test episodes as short as in the speed check – all at the horizon)."""
+    low = [estimate_s(r, check, runs) for r in runs]
+    high = [estimate_s(r, check, runs, full_eval=True) for r in runs]
     lines = [brief(name, runs), f"speed check ({check.seconds:.1f} s on this machine):"]
-    for (task, _), s in sorted(check.speeds.items()):
-        lines.append(f"  MOPPO {task}: {s.rate:,.0f} env steps/s (training + evaluation), "
-                     f"{s.eval_per_train:.2f} evaluation steps per training step")
+    for (task, _, K), s in sorted(check.speeds.items()):
+        lines.append(f"  MOPPO {task}, K = {K}: training {s.train_rate:,.0f} env steps/s, "
+                     f"evaluation {s.eval_rate:,.0f} env steps/s, {s.eval_per_train():.2f} "
+                     f"evaluation steps per training step ({s.eval_per_train(True):.2f} at the "
+                     "horizon)")
     for (alg, kind), p in sorted(check.probes.items()):
         factor, share = _factor(p, check, runs)
         lines.append(f"  {alg} ({kind}, probed on {p.spec.task_id}): {p.seconds:.1f} s, "
                      f"×{factor:.2f} MOPPO's time, ×{share:.2f} its evaluation share")
-    per: dict[str, float] = {}
-    for r, e in zip(runs, est, strict=True):
-        per[r.label] = per.get(r.label, 0.0) + e
-    lines.append("estimated core time per column: "
-                 + "; ".join(f"{k} {_hms(v)}" for k, v in per.items()))
-    here, _ = schedule(est, workers)
-    lines.append(f"estimated wall time on this machine ({workers} worker(s)): {_hms(here)} "
-                 f"(total core time {_hms(sum(est))})")
+    per: dict[str, list[float]] = {}
+    for r, lo, hi in zip(runs, low, high, strict=True):
+        acc = per.setdefault(r.label, [0.0, 0.0])
+        acc[0], acc[1] = acc[0] + lo, acc[1] + hi
+    lines.append("estimated core time per column (test episodes as in the check – at the "
+                 "horizon): " + "; ".join(f"{k} {_span(*v)}" for k, v in per.items()))
+    here = _span(schedule(low, workers)[0], schedule(high, workers)[0])
+    lines.append(f"estimated wall time on this machine ({workers} worker(s)): {here} "
+                 f"(total core time {_span(sum(low), sum(high))})")
     if cores is not None:
-        ray, _ = schedule(est, cores)
+        ray = _span(schedule(low, cores)[0], schedule(high, cores)[0])
         lines.append(f"estimated wall time on a {cores}-core Ray cluster (one core a run, "
-                     f"longest first): {_hms(ray)}")
+                     f"longest first): {ray}")
     return "\n".join(lines)
+
+
+def _span(low: float, high: float) -> str:
+    """``h:mm:ss``, or ``low – high`` where they differ."""
+    a, b = _hms(low), _hms(high)
+    return a if a == b else f"{a} – {b}"

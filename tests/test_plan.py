@@ -74,8 +74,15 @@ def test_longest_first_schedule_by_hand():
         schedule([1.0], 0)
 
 
+def _speed(task: str, K: int, train_rate: float, eval_rate: float, per: float,
+           full_per: float) -> Speed:
+    return Speed(task, K, 100 / train_rate, 100, 100 * per / eval_rate, int(100 * per),
+                 int(100 * full_per))
+
+
 def test_estimate_scales_with_measured_speeds(tmp_path):
-    """A run is its probe's factor × (train + eval) / the task's rate, eval moved by MOPPO's."""
+    """A run is its probe's factor × (train / train rate + eval / eval rate) on its task, eval
+    moved by MOPPO's; ``full_eval`` takes the evaluation at the horizon."""
     budget = get_budget("small")
     items = [i for i in _items(table6.EXPERIMENT, budget)
              if i[1].algorithm == "MOMPO" and i[1].task_id in ("MO-Swimmer-v2", "MO-Ant-v2")]
@@ -84,19 +91,52 @@ def test_estimate_scales_with_measured_speeds(tmp_path):
     ant = next(r for r in runs if r.spec.task_id == "MO-Ant-v2")
     check = SpeedCheck()
     for r in runs + [PlannedRun(r.label, r.probe, r.probe) for r in runs]:
-        rate = 1000.0 if r.spec.task_id == "MO-Swimmer-v2" else 250.0
-        per = 1.0 if r.spec.task_id == "MO-Swimmer-v2" else 3.0
-        key = plan_mod._key(r.spec.task_id, plan_mod._moppo_of(r.spec, runs))
-        check.speeds[key] = Speed(r.spec.task_id, 100 * (1 + per) / rate, 100, int(100 * per))
+        key = plan_mod._key(r.spec, runs)
+        check.speeds[key] = (_speed(r.spec.task_id, key[2], 1000.0, 500.0, 1.0, 1.0)
+                             if r.spec.task_id == "MO-Swimmer-v2"
+                             else _speed(r.spec.task_id, key[2], 250.0, 125.0, 3.0, 6.0))
     # the probe (on Swimmer) took twice MOPPO's time and evaluated twice MOPPO's share
-    probe_s = 2 * (1000 + 2000) / 1000.0
+    probe_s = 2 * (1000 / 1000.0 + 2000 / 500.0)
     check.probes[("MOMPO", "mujoco")] = Probe(swim.probe, probe_s, 1000, 2000)
     train = swim.spec.total_env_steps
-    assert plan_mod.estimate_s(swim, check, runs) == pytest.approx(2 * (train + 2 * train) / 1000)
+    assert plan_mod.estimate_s(swim, check, runs) == pytest.approx(
+        2 * (train / 1000 + 2 * train / 500))
+    assert plan_mod.estimate_s(swim, check, runs, full_eval=True) == pytest.approx(
+        2 * (train / 1000 + 2 * train / 500))
     assert plan_mod.estimate_s(ant, check, runs) == pytest.approx(
-        2 * (train + train * 2 * 3) / 250)
+        2 * (train / 250 + train * 2 * 3 / 125))
+    assert plan_mod.estimate_s(ant, check, runs, full_eval=True) == pytest.approx(
+        2 * (train / 250 + train * 2 * 6 / 125))
     assert plan_mod.estimate_s(PlannedRun(swim.label, swim.spec, swim.probe, True), check,
                                runs) == 0.0
+
+
+def test_a_population_is_measured_with_its_own_k(tmp_path):
+    """PBMORL's runs are timed against MOPPO with K = 6 slots (Das–Dennis, m = 2), a
+    one-policy peer's against one slot; the factor compares a probe with MOPPO of its K."""
+    budget = get_budget("small")
+    items = [i for i in _items(table6.EXPERIMENT, budget)
+             if i[1].task_id == "MO-Swimmer-v2" and i[1].algorithm in ("PBMORL", "MOMPO")]
+    runs = plan_runs(items, str(tmp_path))
+    ks = {r.spec.algorithm: plan_mod._key(r.spec, runs)[2] for r in runs}
+    assert ks == {"PBMORL": 6, "MOMPO": 1}
+    pb = next(r for r in runs if r.spec.algorithm == "PBMORL")
+    check = SpeedCheck()
+    check.speeds[plan_mod._key(pb.probe, runs)] = _speed("MO-Swimmer-v2", 6, 600.0, 300.0,
+                                                         0.5, 0.5)
+    check.probes[("PBMORL", "mujoco")] = Probe(pb.probe, 3 * (600 / 600 + 300 / 300), 600, 300)
+    factor, share = plan_mod._factor(check.probes[("PBMORL", "mujoco")], check, runs)
+    assert factor == pytest.approx(3.0) and share == pytest.approx(1.0)
+
+
+def test_a_measured_speed_counts_full_length_evaluation():
+    speed = plan_mod.moppo_speed("MO-Swimmer-v2", {"num_envs": 2, "num_steps": 64,
+                                                   "torch_threads": 1}, K=3)
+    horizon = envs.task_spec("MO-Swimmer-v2").horizon
+    assert speed.K == 3 and speed.train_steps == 3 * 2 * 64
+    assert speed.full_eval_steps == 3 * horizon  # 1 test episode a slot, never terminated
+    assert speed.eval_steps == speed.full_eval_steps  # Swimmer never ends an episode early
+    assert speed.train_rate > 0 and speed.eval_rate > 0
 
 
 def test_plan_exits_zero_and_writes_nothing(tmp_path, capsys, monkeypatch):
