@@ -1,7 +1,9 @@
-"""Speed reports of the suite: ``python -m reproduce.benchmark envs|moppo|gp``.
+"""Speed reports of the suite: ``python -m reproduce.benchmark envs|moppo|gp|plan``.
 
 ``moppo``: end-to-end training speed of the MOPPO population; see :mod:`reproduce.bench_moppo`.
 ``gp``: the preference GP against BoTorch's PairwiseGP; see :mod:`reproduce.bench_gp`.
+``plan``: ``--plan``'s estimate beside the measured wall time of the same grid; see
+:mod:`reproduce.bench_plan`.
 
 ``envs``: for each task, the batched simulator's env steps per second (full ``step()``: action
 checks, physics, observations, objectives, auto-reset) beside the physics limit measured in the
@@ -36,6 +38,7 @@ import envs
 from envs.go2 import ACTION_SCALE, INIT_Z
 from envs.go2_model import DEFAULT_Q, actuator_order, build_go2
 from envs.mujoco_models import build_model
+from reproduce.budgets import BUDGETS
 
 __all__ = ["bench_envs", "main"]
 
@@ -204,6 +207,13 @@ def main(argv: Sequence[str] | None = None) -> int:
     p_gp = sub.add_parser("gp", help="preference GP fit + predict, ours vs BoTorch")
     p_gp.add_argument("--repeats", type=int, default=20)
     p_gp.add_argument("--output", default=None, help="also write the JSON line to this file")
+    p_plan = sub.add_parser("plan", help="--plan's estimate vs the measured grid (temporary "
+                            "records)")
+    p_plan.add_argument("--module", default="table6", help="the grid module (default table6)")
+    p_plan.add_argument("--budget", default="smoke", choices=list(BUDGETS),
+                        help="its budget (default smoke)")
+    p_plan.add_argument("--workers", type=int, default=2, help="local workers (default 2)")
+    p_plan.add_argument("--output", default=None, help="also write the JSON line to this file")
     args = parser.parse_args(argv)
 
     for task in getattr(args, "tasks", []):
@@ -211,7 +221,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     numeric = {"envs": ("num_envs", "steps", "threads", "repeats"),
                "moppo": ("iterations", "threads", "torch_threads", "update_threads", "repeats",
                          "num_steps"),
-               "gp": ("repeats",)}[args.what]
+               "gp": ("repeats",), "plan": ("workers",)}[args.what]
     for name in numeric:
         if getattr(args, name) is not None and getattr(args, name) < 1:
             parser.error(f"--{name.replace('_', '-')} must be >= 1")
@@ -226,6 +236,13 @@ def main(argv: Sequence[str] | None = None) -> int:
         from reproduce.bench_gp import bench_gp
 
         records = [bench_gp(args.repeats)]
+    elif args.what == "plan":
+        from reproduce.bench_plan import bench_plan
+
+        try:
+            records = [bench_plan(args.module, args.budget, args.workers)]
+        except ValueError as err:
+            parser.error(str(err))
     else:
         from reproduce.bench_moppo import bench_moppo
 

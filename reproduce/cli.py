@@ -31,7 +31,7 @@ from reproduce.runner import RECORD_ROOT, GridStopped, RecordStore, RunSpec, run
 from reproduce.tables import score, sign_checks, summarise, to_latex, to_markdown
 
 __all__ = ["parse", "add_grid_arguments", "parse_checked", "run_experiment", "run_or_load",
-           "table_main", "Context", "retire_partial", "show_plan"]
+           "table_main", "Context", "retire_partial", "show_plan", "plan_items"]
 
 
 class Context:
@@ -149,7 +149,7 @@ def run_experiment(exp: Experiment, argv: Sequence[str] | None, what: str) -> Co
     words = list(sys.argv[1:] if argv is None else argv)
     command = " ".join(["python", "-m", f"reproduce.{exp.name}", *map(shlex.quote, words)])
     print(f"{exp.name}: {len(specs)} runs; {budget.summary()}", flush=True)
-    planned = plan_runs(_plan_items(exp, budget, seeds, args.only), args.runs)
+    planned = plan_runs(plan_items(exp, budget, seeds, args.only), args.runs)
     if show_plan(exp.name, planned, args):
         return Context(exp, budget, seeds, {}, "", command, args.only, len(specs), planned=True)
     results = run_or_load(specs, args, command)
@@ -170,7 +170,7 @@ def run_experiment(exp: Experiment, argv: Sequence[str] | None, what: str) -> Co
                    args.runs)
 
 
-def _plan_items(exp: Experiment, budget: BudgetLevel, seeds: Sequence[int],
+def plan_items(exp: Experiment, budget: BudgetLevel, seeds: Sequence[int],
                 only: Sequence[str] | None) -> list[tuple[str, RunSpec, RunSpec]]:
     """(column label, spec, the same cell at the smoke budget) for every run of the grid."""
     smoke = get_budget("smoke").with_protocol(budget.protocol)

@@ -164,3 +164,10 @@ def test_bad_cores_is_refused(argv, message):
         table6.main(["--budget", "smoke", *argv])
     assert exit_info.value.code == 2
     assert message in err.getvalue()
+
+
+def test_the_plan_benchmark_refuses_a_module_without_a_grid():
+    from reproduce.bench_plan import bench_plan
+
+    with pytest.raises(ValueError, match="not a grid module; choose from"):
+        bench_plan("table1", "smoke", 2)  # the Go2 tables have their own driver
