@@ -152,3 +152,21 @@ def test_torch_init_draws_linear_layers_bounds():
     assert float(pop.numpy_view("log_std")[0].max()) == 0.0  # std 1
     with pytest.raises(ValueError, match="init"):
         MOPPOConfig(**TINY, init="xavier").resolve("MO-Swimmer-v2")
+
+
+def test_a_non_finite_loss_leaves_the_adaptive_rates_as_they_were(monkeypatch):
+    from pbmorl.core.moppo import update
+    from pbmorl.core.moppo.population import MOPPODivergedError
+
+    tr = _trainer(desired_kl=0.01, learning_rate=1e-3)
+    real = update._ppo_loss
+
+    def poisoned(*args, **kwargs):  # slot 1's loss NaN; the KL estimates 0 < kl < target / 2
+        loss, stats = real(*args, **kwargs)
+        stats[3] = 1e-4
+        return loss * torch.tensor([1.0, float("nan")], dtype=loss.dtype), stats
+
+    monkeypatch.setattr(update, "_ppo_loss", poisoned)
+    with pytest.raises(MOPPODivergedError):
+        tr.train_iteration()
+    np.testing.assert_array_equal(tr.optimizer.lr.numpy(), [1e-3, 1e-3])  # not ×1.5

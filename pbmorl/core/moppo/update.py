@@ -123,13 +123,18 @@ def gradient_step(policy: PolicyPopulation, optimizer: BatchedAdam, loss: torch.
     Raises:
         NonFiniteLossError: some slot's loss is NaN or infinite (nothing is changed).
     """
-    finite = torch.isfinite(loss)
-    if not bool(finite.all()):
-        raise NonFiniteLossError(torch.nonzero(~finite).flatten().tolist())
+    check_finite(loss)
     optimizer.zero_grad()
     loss.sum().backward()
     clip_grad_norm_per_slot(list(policy.parameters()), max_grad_norm)
     optimizer.step(lr)
+
+
+def check_finite(loss: torch.Tensor) -> None:
+    """Raise :class:`NonFiniteLossError` naming the slots whose loss (K,) is NaN or infinite."""
+    finite = torch.isfinite(loss)
+    if not bool(finite.all()):
+        raise NonFiniteLossError(torch.nonzero(~finite).flatten().tolist())
 
 
 def adapted_lr(optimizer: BatchedAdam, cfg: MOPPOConfig, kl: torch.Tensor,
@@ -204,10 +209,7 @@ class _GroupStep:
         far = self.pool.submit(_group_gradient, policy, cfg, mb, envelope_beta, self.groups[1])
         near = _group_gradient(policy, cfg, mb, envelope_beta, self.groups[0])
         (loss_a, stats_a, grad_a), (loss_b, stats_b, grad_b) = near, far.result()
-        loss = torch.cat([loss_a, loss_b])
-        finite = torch.isfinite(loss)
-        if not bool(finite.all()):
-            raise NonFiniteLossError(torch.nonzero(~finite).flatten().tolist())
+        check_finite(torch.cat([loss_a, loss_b]))
         policy.flat.grad = grad_a + grad_b
         clip_grad_norm_per_slot(list(policy.parameters()), cfg.max_grad_norm)
         stats = torch.cat([stats_a, stats_b], dim=1)
@@ -245,6 +247,7 @@ def ppo_update(policy: PolicyPopulation, optimizer: BatchedAdam, cfg: MOPPOConfi
                     sums += grouped(policy, optimizer, cfg, lr, mb, envelope_beta)
                 else:
                     loss, stats = _ppo_loss(policy, cfg, mb, envelope_beta)
+                    check_finite(loss)  # before the rate adapts: a failed step changes nothing
                     gradient_step(policy, optimizer, loss, cfg.max_grad_norm,
                                   adapted_lr(optimizer, cfg, stats[3], lr))
                     sums += stats
