@@ -22,29 +22,32 @@ is :class:`~reproduce.store.RecordStore`'s, see :mod:`reproduce.store`. Both, an
   Every run uses ``threads`` (1) torch and BLAS threads, and a config with a ``moppo`` part gets
   ``torch_threads`` = ``threads`` unless set, so records do not depend on the executor.
 - **Progress.** A bar over the grid: runs done/total, training env steps done/total (the specs'
-  budgets) and the time left, estimated from the env steps run so far.
+  budgets) and the time left, estimated from the env steps run so far, with each run in flight
+  and how far it is (its bar's count, from a progress file beside its checkpoint;
+  :mod:`reproduce.grid_progress`).
 """
 
 from __future__ import annotations
 
+import contextlib
 import copy
 import multiprocessing as mp
 import os
 import sys
 import time
 from collections import deque
-from collections.abc import Iterable, Sequence
+from collections.abc import Sequence
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor
 from concurrent.futures import wait as wait_futures
 from typing import Any
-
-from tqdm import tqdm
 
 import envs
 from envs.batched import default_threads
 from pbmorl.core.checkpoint import Checkpoint
 from pbmorl.core.interface import RunResult, RunStoppedError
+from pbmorl.core.progress import progress_reported_to
 from reproduce import registry
+from reproduce.grid_progress import GridProgress, ProgressFile, progress_path
 from reproduce.store import RECORD_ROOT, RecordStore, RunSpec
 
 __all__ = ["RECORD_ROOT", "RunSpec", "RunInterrupted", "GridError", "GridStopped", "RecordStore",
@@ -122,8 +125,9 @@ def execute(spec: RunSpec, threads: int = 1, checkpoint: str | None = None,
     try:
         torch.set_num_threads(threads)
         with threadpool_limits(limits=threads):
-            result = cls().run(spec.task_id, spec.run_budget, spec.seed,
-                               decision_maker=dm, config=config, progress=False, **kwargs)
+            with _live_progress(checkpoint):
+                result = cls().run(spec.task_id, spec.run_budget, spec.seed,
+                                   decision_maker=dm, config=config, progress=False, **kwargs)
     except RunStoppedError as err:
         if err.result.status != "diverged":
             raise RunInterrupted(f"{spec.label()}: {err}") from None
@@ -133,6 +137,14 @@ def execute(spec: RunSpec, threads: int = 1, checkpoint: str | None = None,
     result.extra["run_spec"] = spec.to_dict()
     result.extra["run_spec_hash"] = spec.spec_hash
     return result
+
+
+def _live_progress(checkpoint: str | None) -> Any:
+    """Where a grid's run reports its bar's count (:mod:`reproduce.grid_progress`): a progress
+    file beside its checkpoint; nothing for a run without one."""
+    if checkpoint is None:
+        return contextlib.nullcontext()
+    return progress_reported_to(ProgressFile(progress_path(checkpoint)))
 
 
 def _checkpoint(spec: RunSpec, path: str, every_s: float) -> Checkpoint:
@@ -291,40 +303,6 @@ class _Ray:
 
 
 # ---------------------------------------------------------------------------- the grid
-def _fmt_steps(n: float) -> str:
-    return f"{n / 1e6:.2f}M" if n >= 1e6 else f"{n / 1e3:.1f}k" if n >= 1e3 else f"{n:.0f}"
-
-
-class _Progress:
-    """Runs done/total, env steps done/total, time left (from the env steps run so far)."""
-
-    def __init__(self, specs: Sequence[RunSpec], finished: Iterable[RunSpec], on: bool) -> None:
-        finished = list(finished)
-        self.total = sum(s.total_env_steps for s in specs)
-        self.steps = sum(s.total_env_steps for s in finished)
-        self.ran, self.t0 = 0, time.perf_counter()
-        self.loaded, self.trained = len(finished), 0  # runs loaded from records, run here
-        self.bar = tqdm(total=len(specs), initial=len(finished), unit="run", desc="grid",
-                        disable=not on, dynamic_ncols=True)
-        self._post()
-
-    def done(self, spec: RunSpec, ran: bool = True) -> None:
-        self.steps += spec.total_env_steps
-        self.ran += spec.total_env_steps if ran else 0
-        self.trained += int(ran)
-        self.loaded += int(not ran)
-        self._post(refresh=False)
-        self.bar.update(1)
-
-    def _post(self, refresh: bool = True) -> None:
-        left = "?"
-        if self.ran:
-            s = (time.perf_counter() - self.t0) / self.ran * (self.total - self.steps)
-            left = f"{int(s // 3600)}:{int(s % 3600 // 60):02d}:{int(s % 60):02d}"
-        self.bar.set_postfix_str(f"env steps {_fmt_steps(self.steps)}/{_fmt_steps(self.total)}, "
-                                 f"left ~{left}", refresh=refresh)
-
-
 def _executor(kind: str, workers: int | None, address: str | None) -> Any:
     if kind == "ray":
         return _Ray(workers, address)
@@ -374,7 +352,7 @@ def run_grid(specs: Sequence[RunSpec], root: str | os.PathLike = RECORD_ROOT,
         if r is not None:
             results[s] = r
             store.tidy(s)
-    bar = _Progress(unique, results, progress)
+    bar = GridProgress(unique, results, progress)
     todo = [s for s in unique if s not in results]
     failures: list[tuple[RunSpec, BaseException]] = []
     try:
@@ -391,7 +369,7 @@ def run_grid(specs: Sequence[RunSpec], root: str | os.PathLike = RECORD_ROOT,
 
 
 def _run_todo(todo: list[RunSpec], store: RecordStore, results: dict, failures: list,
-              bar: _Progress, executor: str, workers: int | None, address: str | None,
+              bar: GridProgress, executor: str, workers: int | None, address: str | None,
               locked: str, poll_s: float) -> None:
     """Run ``todo`` on a new executor, ending its workers however the grid stops."""
     ex = _executor(executor, workers, address)
@@ -410,7 +388,7 @@ def _run_todo(todo: list[RunSpec], store: RecordStore, results: dict, failures: 
 
 
 def _schedule(todo: list[RunSpec], store: RecordStore, ex: Any, results: dict, failures: list,
-              bar: _Progress, locked: str, poll_s: float,
+              bar: GridProgress, locked: str, poll_s: float,
               check: Any = lambda: None) -> None:
     pending, waiting = deque(todo), []
     inflight: dict[Any, RunSpec] = {}
@@ -435,6 +413,7 @@ def _schedule(todo: list[RunSpec], store: RecordStore, ex: Any, results: dict, f
                     except BaseException:
                         store.unlock(s)
                         raise
+            bar.poll({s: progress_path(store.checkpoint_path(s)) for s in inflight.values()})
             if inflight:
                 for h in ex.wait(list(inflight), min(poll_s, _CHECK_S) if waiting else _CHECK_S):
                     s = inflight[h]  # still in flight (its lock released on a stop) until saved

@@ -272,8 +272,9 @@ class RecordStore:
         self._save_policies(spec, result, record["checksum"])
         atomic_write(path, lambda fh: fh.write(json.dumps(record)),
                      tmp=os.path.join(folder, f".{name}.tmp-{self.host}-{self.pid}"))
-        with _ignore_missing():  # the run is finished: its checkpoint has served
-            os.unlink(self.checkpoint_path(spec))
+        for done_with in (self.checkpoint_path(spec), self.checkpoint_path(spec) + ".progress"):
+            with _ignore_missing():  # the run is finished: its checkpoint has served
+                os.unlink(done_with)
 
     def _save_policies(self, spec: RunSpec, result: RunResult, checksum: str) -> None:
         path = self.policies_path(spec)

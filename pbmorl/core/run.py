@@ -40,6 +40,7 @@ from typing import TYPE_CHECKING, Any, ClassVar, TypeVar
 from tqdm import tqdm
 
 from pbmorl.core.decision import checkpointable
+from pbmorl.core.progress import progress_bar
 from pbmorl.core.recording import STOPS, RunRecorder, SlotSnapshot, slot_snapshots
 
 if TYPE_CHECKING:
@@ -79,12 +80,6 @@ def iterations_for(algorithm: str, task_id: str, env_steps: int, steps_per_itera
                          f"smaller than one rollout ({what}: {int(steps_per_iteration):,} "
                          f"steps){after}")
     return iterations
-
-
-def progress_bar(total: int, desc: str, enabled: bool, unit: str = "it") -> tqdm:
-    """A tqdm bar of ``total`` units (silent when not ``enabled``); close it with
-    :func:`stops_keep_partial` or ``bar.close()``."""
-    return tqdm(total=total, desc=desc, disable=not enabled, unit=unit)
 
 
 @contextmanager
