@@ -37,7 +37,6 @@ import os
 os.environ.setdefault("MUJOCO_GL", "egl")  # before MuJoCo is first imported
 
 import argparse  # noqa: E402
-import importlib.util  # noqa: E402
 import json  # noqa: E402
 import sys  # noqa: E402
 from collections.abc import Mapping, Sequence  # noqa: E402
@@ -45,6 +44,8 @@ from dataclasses import dataclass, replace  # noqa: E402
 from typing import Any  # noqa: E402
 
 import numpy as np  # noqa: E402
+
+from reproduce.video import VideoError, check_output, write_video  # noqa: E402
 
 __all__ = ["WatchError", "Episode", "choose_member", "rebuild", "run_episode", "write_video",
            "check_output", "main", "NO_GL", "RERUN_HINT", "KEEPS_NO_POLICIES"]
@@ -64,8 +65,9 @@ KEEPS_NO_POLICIES = {"MOIA": "its output is open-loop action schedules, not poli
                      "PD-MORL": "its policies are TD3 networks, not MOPPO slots"}
 
 
-class WatchError(Exception):
-    """A problem the command reports in one line (exit status 2)."""
+class WatchError(VideoError):
+    """A problem the command reports in one line (exit status 2); a video that cannot be
+    written (:class:`~reproduce.video.VideoError`) is one too."""
 
 
 @dataclass
@@ -214,62 +216,6 @@ def run_episode(trainer: Any, task_id: str, options: Mapping[str, Any], seed: in
     note = f"stopped after --steps {steps}" if steps is not None and t == steps and (
         not done and (spec.ends_at_horizon or t < spec.horizon)) else ""
     return Episode(total, t, frames, every * (spec.dt or 0.04), note)
-
-
-def _mp4_backend() -> str | None:
-    if importlib.util.find_spec("imageio") is None:
-        return None
-    if importlib.util.find_spec("imageio_ffmpeg") is not None:
-        return "ffmpeg"
-    if importlib.util.find_spec("av") is not None:
-        return "pyav"
-    return None
-
-
-def check_output(path: str) -> str:
-    """The format of ``path`` ("gif" or "mp4"); raises WatchError if it cannot be written."""
-    ext = os.path.splitext(path)[1].lower()
-    if ext == ".gif":
-        if importlib.util.find_spec("PIL") is None:
-            raise WatchError("writing a GIF needs Pillow (pip install pillow)")
-        return "gif"
-    if ext == ".mp4":
-        if _mp4_backend() is None:
-            raise WatchError("no MP4 encoder: imageio needs imageio-ffmpeg (pip install "
-                             "imageio-ffmpeg) or PyAV (pip install av); write a GIF instead "
-                             "(--out FILE.gif)")
-        return "mp4"
-    raise WatchError(f"--out {path}: the video must be a .gif or an .mp4 file")
-
-
-def write_video(frames: Sequence[np.ndarray], path: str, frame_dt: float) -> None:
-    """Write ``frames`` at real-time speed (one per ``frame_dt`` s), atomically."""
-    kind = check_output(path)
-    if not frames:
-        raise WatchError("no frames to write")
-    folder = os.path.dirname(os.path.abspath(path))
-    os.makedirs(folder, exist_ok=True)
-    tmp = os.path.join(folder, f".{os.path.basename(path)}.tmp-{os.getpid()}.{kind}")
-    try:
-        if kind == "gif":
-            from PIL import Image
-            images = [Image.fromarray(np.asarray(f, dtype=np.uint8)) for f in frames]
-            images[0].save(tmp, format="GIF", save_all=True, append_images=images[1:],
-                           duration=max(20, int(round(1000 * frame_dt))), loop=0)
-        else:
-            import imageio.v2 as iio
-            fps = 1.0 / frame_dt
-            if _mp4_backend() == "ffmpeg":
-                iio.mimwrite(tmp, list(frames), format="FFMPEG", fps=fps)
-            else:
-                import imageio.v3 as iio3
-                iio3.imwrite(tmp, np.stack(frames), plugin="pyav", codec="libx264",
-                             fps=int(round(fps)))
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
 
 
 def _load(path: str) -> tuple[Any, str | None]:
@@ -424,7 +370,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = parse(argv)
     try:
         watch(args)
-    except WatchError as err:
+    except VideoError as err:
         print(f"watch: error: {err}", file=sys.stderr)
         return 2
     return 0

@@ -22,6 +22,7 @@ from pbmorl.core.metrics import epsilon
 from reproduce import watch
 from reproduce.runner import execute
 from reproduce.store import RecordStore, RunSpec, write_policies
+from reproduce.video import mp4_backend
 
 TINY = {"num_envs": 2, "num_steps": 32, "num_minibatches": 4, "update_epochs": 1,
         "torch_threads": 1}
@@ -160,7 +161,7 @@ def test_watch_names_the_video_formats(pbmorl_record, tmp_path, capsys):
     path, _ = pbmorl_record
     assert watch.main([path, "--out", str(tmp_path / "x.avi")]) == 2
     assert "must be a .gif or an .mp4 file" in capsys.readouterr().err
-    if watch._mp4_backend() is not None:
+    if mp4_backend() is not None:
         pytest.skip("an MP4 encoder is installed here")
     assert watch.main([path, "--out", str(tmp_path / "x.mp4")]) == 2
     err = capsys.readouterr().err
