@@ -5,6 +5,9 @@ training env steps each run spends under the budget's protocol, :attr:`RunSpec.t
 counts the runs whose record is already present as done (they are loaded, not retrained), and
 estimates the wall time of the rest from a short speed check on this machine:
 
+The whole check runs on one core (a grid runs one run per core, and physics threads follow the
+usable CPUs).
+
 - **Task speed**: one real MOPPO iteration of K slots (the run's K, its MOPPO settings on its
   task), training and its evaluation timed apart: training env steps per second, evaluation env
   steps per second, and the evaluation steps per training step. K matters: batching K slots of
@@ -34,7 +37,8 @@ from __future__ import annotations
 import json
 import os
 import time
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 
 import envs
@@ -42,7 +46,7 @@ from reproduce import registry
 from reproduce.store import RecordStore, RunSpec
 
 __all__ = ["PlannedRun", "ColumnCost", "Speed", "Probe", "SpeedCheck", "plan_runs",
-           "column_costs", "moppo_speed", "speed_check", "estimate_s", "schedule",
+           "column_costs", "moppo_speed", "speed_check", "one_core", "estimate_s", "schedule",
            "format_plan", "brief"]
 
 CHECK_S = 10.0  # the speed check's time box (seconds); a probe started before it ends finishes
@@ -217,10 +221,33 @@ def _probe_tasks(runs: Sequence[PlannedRun], check: SpeedCheck) -> list[tuple[tu
     return [(k, best[k][1]) for k in ranked]
 
 
+@contextmanager
+def one_core() -> Iterator[None]:
+    """Run the body on one CPU (the first this process may use), as a grid's worker does: the
+    grid runs one run per core, so a run measured on two cores would look up to twice as fast
+    as it runs there (physics threads follow the usable CPUs). No-op where affinity is not
+    supported."""
+    try:
+        allowed = os.sched_getaffinity(0)
+    except AttributeError:  # not on Linux
+        yield
+        return
+    os.sched_setaffinity(0, {min(allowed)})
+    try:
+        yield
+    finally:
+        os.sched_setaffinity(0, allowed)
+
+
 def speed_check(runs: Sequence[PlannedRun], seconds: float = CHECK_S) -> SpeedCheck:
     """Measure MOPPO on every task of the pending runs, then probe each (algorithm, task kind),
     fastest first, until ``seconds`` have passed (an unprobed pair borrows its algorithm's other
-    probe, else factor 1)."""
+    probe, else factor 1); all on one core (:func:`one_core`)."""
+    with one_core():
+        return _speed_check(runs, seconds)
+
+
+def _speed_check(runs: Sequence[PlannedRun], seconds: float) -> SpeedCheck:
     from reproduce.runner import execute
 
     t0, check = time.perf_counter(), SpeedCheck()

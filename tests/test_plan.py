@@ -171,3 +171,12 @@ def test_the_plan_benchmark_refuses_a_module_without_a_grid():
 
     with pytest.raises(ValueError, match="not a grid module; choose from"):
         bench_plan("table1", "smoke", 2)  # the Go2 tables have their own driver
+
+
+def test_the_speed_check_runs_on_one_core_and_gives_the_cpus_back():
+    from envs.batched import default_threads
+
+    before = default_threads()
+    with plan_mod.one_core():
+        assert default_threads() == 1  # physics threads follow the usable CPUs
+    assert default_threads() == before
