@@ -240,9 +240,10 @@ def one_core() -> Iterator[None]:
 
 
 def speed_check(runs: Sequence[PlannedRun], seconds: float = CHECK_S) -> SpeedCheck:
-    """Measure MOPPO on every task of the pending runs, then probe each (algorithm, task kind),
-    fastest first, until ``seconds`` have passed (an unprobed pair borrows its algorithm's other
-    probe, else factor 1); all on one core (:func:`one_core`)."""
+    """Measure MOPPO on every (task, settings, K) of the pending runs, then probe each
+    (algorithm, task kind): every algorithm's cheapest pair, then the others, fastest first,
+    until ``seconds`` have passed since the probes began (an unprobed pair borrows its
+    algorithm's other probe); all on one core (:func:`one_core`)."""
     with one_core():
         return _speed_check(runs, seconds)
 
@@ -256,8 +257,11 @@ def _speed_check(runs: Sequence[PlannedRun], seconds: float) -> SpeedCheck:
         key = _key(r.spec, runs)
         if key not in check.speeds:
             check.speeds[key] = moppo_speed(key[0], json.loads(key[1]), key[2])
-    for key, spec in _probe_tasks(runs, check):
-        if time.perf_counter() - t0 > seconds:
+    algorithms = len({r.spec.algorithm for r in pending})
+    t_probes = time.perf_counter()
+    for i, (key, spec) in enumerate(_probe_tasks(runs, check)):
+        # each algorithm's cheapest probe (the first ones) always runs; the rest in the time box
+        if i >= algorithms and time.perf_counter() - t_probes > seconds:
             break
         t1 = time.perf_counter()
         result = execute(spec)

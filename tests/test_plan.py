@@ -180,3 +180,11 @@ def test_the_speed_check_runs_on_one_core_and_gives_the_cpus_back():
     with plan_mod.one_core():
         assert default_threads() == 1  # physics threads follow the usable CPUs
     assert default_threads() == before
+
+
+def test_every_algorithm_is_probed_even_when_the_time_box_is_spent(tmp_path):
+    items = [i for i in _items(table6.EXPERIMENT, get_budget("smoke"))
+             if i[1].task_id == "MO-Swimmer-v2" and i[1].seed == 0]
+    runs = plan_runs(items, str(tmp_path))
+    check = plan_mod.speed_check(runs, seconds=0.0)
+    assert {a for a, _ in check.probes} == {r.spec.algorithm for r in runs}
