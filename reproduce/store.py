@@ -346,7 +346,10 @@ class RecordStore:
 
     def held(self, spec: RunSpec) -> bool:
         """Whether a live process (or another host) holds ``spec``'s lock."""
-        path = self.path(spec) + ".lock"
+        return self.lock_live(self.path(spec) + ".lock")
+
+    def lock_live(self, path: str) -> bool:
+        """Whether the lock file ``path`` is held by a live process (or another host)."""
         return os.path.exists(path) and not self._stale(path, self.holder(path))
 
     def unlock(self, spec: RunSpec) -> None:

@@ -1,0 +1,112 @@
+"""What a record folder holds, and what is running: ``python -m reproduce.status``.
+
+    python -m reproduce.status [--runs DIR] [--budget NAME ...]
+
+For each budget folder under ``--runs`` (default ``results/runs``): how many records are
+finished, and each run that is not: **running** (a live process holds its lock; its fraction
+from the progress file its bar writes, :mod:`reproduce.grid_progress`), **interrupted** (a
+checkpoint and no live lock: rerunning its grid resumes it from there), or **stale lock** (a
+lock whose process is gone and no checkpoint: it starts afresh). It reads file names, locks
+and progress files only; it never unpickles a checkpoint.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+from reproduce.grid_progress import progress_path, read_fraction
+from reproduce.store import RECORD_ROOT, RecordStore
+
+__all__ = ["RunFiles", "scan", "report", "main"]
+
+
+@dataclass(frozen=True)
+class RunFiles:
+    """One run's files under a record folder: ``name`` (budget/algorithm/task/stem), its state
+    (``finished``, ``running``, ``interrupted`` or ``stale lock``), the fraction its progress
+    file gives (or None), and its checkpoint's age in seconds and size in bytes (or None)."""
+
+    budget: str
+    name: str
+    state: str
+    fraction: float | None = None
+    checkpoint_age_s: float | None = None
+    checkpoint_bytes: int | None = None
+
+
+def scan(root: str) -> list[RunFiles]:
+    """Every run with a record, a lock or a checkpoint under ``root``, sorted by name."""
+    store, out = RecordStore(root), []
+    stems: set[str] = set()
+    for folder, _, files in os.walk(root):
+        for f in files:
+            for suffix in (".json.lock", ".json", ".ckpt"):
+                if f.endswith(suffix) and not f.startswith("."):
+                    stems.add(os.path.join(folder, f[: -len(suffix)]))
+    now = time.time()
+    for stem in sorted(stems):
+        rel = os.path.relpath(stem, root)
+        budget = rel.split(os.sep, 1)[0]
+        ckpt = stem + ".ckpt"
+        age = size = None
+        if os.path.exists(ckpt):
+            age, size = now - os.path.getmtime(ckpt), os.path.getsize(ckpt)
+        if os.path.exists(stem + ".json"):
+            state = "finished"
+        elif store.lock_live(stem + ".json.lock"):
+            state = "running"
+        elif age is not None:
+            state = "interrupted"
+        elif os.path.exists(stem + ".json.lock"):
+            state = "stale lock"
+        else:
+            continue
+        out.append(RunFiles(budget, rel, state, read_fraction(progress_path(ckpt)), age, size))
+    return out
+
+
+def _age(s: float) -> str:
+    return f"{s / 60:.0f} min ago" if s < 5400 else f"{s / 3600:.1f} h ago"
+
+
+def report(runs: Sequence[RunFiles], budgets: Sequence[str] | None = None) -> str:
+    """The status text: per budget folder, the counts, then each run not finished."""
+    lines = []
+    for budget in sorted({r.budget for r in runs}):
+        if budgets and budget not in budgets:
+            continue
+        rs = [r for r in runs if r.budget == budget]
+        counts = {s: sum(r.state == s for r in rs)
+                  for s in ("finished", "running", "interrupted", "stale lock")}
+        lines.append(f"{budget}: " + ", ".join(f"{n} {s}" for s, n in counts.items() if n))
+        for r in rs:
+            if r.state == "finished":
+                continue
+            bits = [f"{r.fraction:.0%} done" if r.fraction is not None else "progress unknown"]
+            if r.checkpoint_age_s is not None:
+                bits.append(f"checkpoint {r.checkpoint_bytes / 1e6:.0f} MB, saved "
+                            f"{_age(r.checkpoint_age_s)}")
+            lines.append(f"  {r.state:<11} {r.name.split(os.sep, 1)[1]}: {'; '.join(bits)}")
+    return "\n".join(lines) if lines else "no runs"
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="python -m reproduce.status",
+                                     description=__doc__.split("\n\n")[0])
+    parser.add_argument("--runs", default=RECORD_ROOT, help="the record folder")
+    parser.add_argument("--budget", nargs="+", default=None, metavar="NAME",
+                        help="only these budget folders (e.g. go2-walk small-equal-compute)")
+    args = parser.parse_args(argv)
+    if not os.path.isdir(args.runs):
+        parser.error(f"--runs {args.runs}: no such folder")
+    print(report(scan(args.runs), args.budget))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,57 @@
+"""``python -m reproduce.status``: each run's state from its files (record, lock, checkpoint,
+progress), on a hand-made record folder."""
+
+from __future__ import annotations
+
+import json
+import os
+import socket
+import subprocess
+import sys
+
+import pytest
+
+from reproduce import status
+from reproduce.grid_progress import ProgressFile
+
+
+def _touch(path, text="{}"):
+    os.makedirs(os.path.dirname(path), exist_ok=True)
+    with open(path, "w") as fh:
+        fh.write(text)
+
+
+def _lock(path, pid):
+    _touch(path, json.dumps({"host": socket.gethostname(), "pid": pid, "time": 0}))
+
+
+def test_each_run_gets_its_state(tmp_path):
+    base = tmp_path / "go2-walk" / "PBMORL" / "Go2-v0"
+    _touch(str(base / "high_s0_a.json"))  # finished
+    _lock(str(base / "moderate_s0_a.json.lock"), os.getpid())  # a live holder: running
+    _touch(str(base / "moderate_s0_a.ckpt"), "x" * 2_000_000)
+    ProgressFile(str(base / "moderate_s0_a.ckpt.progress"), every_s=0.0)(3, 4)
+    dead = subprocess.run([sys.executable, "-c", "import os; print(os.getpid())"],
+                          capture_output=True, text=True, check=True)
+    _lock(str(base / "stationary_s0_a.json.lock"), int(dead.stdout))  # its process is gone
+    _touch(str(base / "stationary_s0_a.ckpt"))  # interrupted: resumes from here
+    _lock(str(tmp_path / "smoke" / "RA" / "MO-Swimmer-v2" / "none_s1_b.json.lock"),
+          int(dead.stdout))  # no checkpoint: starts afresh
+    runs = {r.name.rsplit(os.sep, 1)[1]: r for r in status.scan(str(tmp_path))}
+    assert {k: r.state for k, r in runs.items()} == {
+        "high_s0_a": "finished", "moderate_s0_a": "running",
+        "stationary_s0_a": "interrupted", "none_s1_b": "stale lock"}
+    assert runs["moderate_s0_a"].fraction == 0.75
+    assert runs["moderate_s0_a"].checkpoint_bytes == 2_000_000
+    text = status.report(list(runs.values()))
+    assert "go2-walk: 1 finished, 1 running, 1 interrupted" in text
+    assert "running     PBMORL/Go2-v0/moderate_s0_a: 75% done; checkpoint 2 MB" in text
+    assert "smoke: 1 stale lock" in text
+    assert "smoke" not in status.report(list(runs.values()), ["go2-walk"])
+
+
+def test_a_missing_folder_is_refused(tmp_path, capsys):
+    with pytest.raises(SystemExit) as exit_info:
+        status.main(["--runs", str(tmp_path / "nope")])
+    assert exit_info.value.code == 2
+    assert "no such folder" in capsys.readouterr().err
