@@ -99,7 +99,9 @@ class Speed:
 
     @property
     def eval_rate(self) -> float:
-        """Evaluation env steps per second."""
+        """Evaluation env steps per second (the training rate where none were measured)."""
+        if self.eval_steps == 0:
+            return self.train_rate
         return self.eval_steps / max(self.eval_seconds, 1e-9)
 
     def eval_per_train(self, full: bool = False) -> float:

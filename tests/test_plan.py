@@ -129,6 +129,12 @@ def test_a_population_is_measured_with_its_own_k(tmp_path):
     assert factor == pytest.approx(3.0) and share == pytest.approx(1.0)
 
 
+def test_a_speed_without_measured_evaluation_uses_the_training_rate():
+    speed = Speed("MO-Swimmer-v2", 1, 1.0, 1000, 0.0, 0, 500)
+    assert speed.eval_rate == 1000.0
+    assert speed.seconds(1000, 500) == pytest.approx(1.5)
+
+
 def test_a_measured_speed_counts_full_length_evaluation():
     speed = plan_mod.moppo_speed("MO-Swimmer-v2", {"num_envs": 2, "num_steps": 64,
                                                    "torch_threads": 1}, K=3)
