@@ -107,7 +107,9 @@ class GridProgress:
 
     def _post(self, refresh: bool = True) -> None:
         partial = sum(s.total_env_steps * f for s, (_, f) in self.live.items())
-        ran = self.ran + sum(s.total_env_steps * (f - f0) for s, (f0, f) in self.live.items())
+        # a file left by an earlier process may stand a little ahead of the checkpoint it resumes
+        ran = self.ran + sum(s.total_env_steps * max(f - f0, 0.0)
+                             for s, (f0, f) in self.live.items())
         left = "?"
         if ran > 0:
             s = (time.perf_counter() - self.t0) / ran * (self.total - self.steps - partial)
