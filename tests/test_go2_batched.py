@@ -24,6 +24,21 @@ def _singles(task: str, n: int, seed: int, **kw) -> tuple[list[Go2Env], list[np.
     return singles, [e.reset(seed=seed + i)[0] for i, e in enumerate(singles)]
 
 
+def test_the_physics_thread_count_does_not_change_the_numbers():
+    """A grid's runs use the CPUs they find for physics; the records must not depend on it."""
+    runs = []
+    for nthread in (1, 2):
+        sim = envs.make_batched("Go2-v0", 4, seed=5, nthread=nthread)
+        rng = np.random.default_rng(1)
+        out = [sim.reset()]
+        for _ in range(60):
+            st = sim.step(rng.normal(scale=3.0, size=(4, 12)))
+            out += [st.obs, st.objectives, st.measures["torque"], st.done.astype(float)]
+        runs.append(out)
+    for a, b in zip(*runs, strict=True):
+        np.testing.assert_array_equal(a, b)
+
+
 @pytest.mark.parametrize("task", ["Go2-v0", "Go2-5obj-v0"])
 def test_batched_copies_match_single_envs(task):
     B, seed = 3, 11
