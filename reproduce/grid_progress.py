@@ -20,8 +20,8 @@ from tqdm import tqdm
 from pbmorl.core.atomic import atomic_write_text
 from reproduce.store import RunSpec
 
-__all__ = ["GridProgress", "ProgressFile", "read_fraction", "progress_path", "READ_EVERY_S",
-           "WRITE_EVERY_S"]
+__all__ = ["GridProgress", "ProgressFile", "read_fraction", "seconds_left", "progress_path",
+           "READ_EVERY_S", "WRITE_EVERY_S"]
 
 READ_EVERY_S = 10.0  # seconds between the driver's reads of the runs' progress files
 WRITE_EVERY_S = 5.0  # the least seconds between two writes of one run's progress file
@@ -38,20 +38,38 @@ def fmt_steps(n: float) -> str:
 
 
 class ProgressFile:
-    """A :data:`~pbmorl.core.progress.ProgressSink` writing ``{"done", "total", "time"}`` (units
-    of the run's bar, Unix time) to ``path``, atomically, at most every ``every_s`` seconds (and
-    at the last unit)."""
+    """A :data:`~pbmorl.core.progress.ProgressSink` writing ``{"done", "total", "time",
+    "first_done", "first_time"}`` (units of the run's bar, Unix times; ``first_*``: the first
+    report of this process, so a reader can tell its speed) to ``path``, atomically, at most
+    every ``every_s`` seconds (and at the last unit)."""
 
     def __init__(self, path: str, every_s: float = WRITE_EVERY_S) -> None:
         self.path, self.every_s, self._last = path, every_s, -float("inf")
+        self._first: tuple[int, float] | None = None
 
     def __call__(self, done: int, total: int) -> None:
+        if self._first is None:
+            self._first = (done, time.time())
         now = time.monotonic()
         if now - self._last < self.every_s and done < total:
             return
         self._last = now
-        atomic_write_text(self.path, json.dumps({"done": done, "total": total,
-                                                 "time": time.time()}))
+        atomic_write_text(self.path, json.dumps({
+            "done": done, "total": total, "time": time.time(),
+            "first_done": self._first[0], "first_time": self._first[1]}))
+
+
+def seconds_left(path: str) -> float | None:
+    """The run's time left by its progress file: its units left at the speed this process has
+    gone since its first report; None without a file or before any unit was done."""
+    try:
+        with open(path) as fh:
+            d = json.load(fh)
+        done, total = float(d["done"]), float(d["total"])
+        rate = (done - float(d["first_done"])) / (float(d["time"]) - float(d["first_time"]))
+    except (OSError, ValueError, KeyError, TypeError, ZeroDivisionError):
+        return None
+    return (total - done) / rate if rate > 0 else None
 
 
 def read_fraction(path: str) -> float | None:

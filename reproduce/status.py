@@ -19,7 +19,7 @@ import time
 from collections.abc import Sequence
 from dataclasses import dataclass
 
-from reproduce.grid_progress import progress_path, read_fraction
+from reproduce.grid_progress import progress_path, read_fraction, seconds_left
 from reproduce.store import RECORD_ROOT, RecordStore
 
 __all__ = ["RunFiles", "scan", "report", "main"]
@@ -29,12 +29,14 @@ __all__ = ["RunFiles", "scan", "report", "main"]
 class RunFiles:
     """One run's files under a record folder: ``name`` (budget/algorithm/task/stem), its state
     (``finished``, ``running``, ``interrupted`` or ``stale lock``), the fraction its progress
-    file gives (or None), and its checkpoint's age in seconds and size in bytes (or None)."""
+    file gives and (running) its seconds left at its speed so far, and its checkpoint's age in
+    seconds and size in bytes (each None where unknown)."""
 
     budget: str
     name: str
     state: str
     fraction: float | None = None
+    left_s: float | None = None
     checkpoint_age_s: float | None = None
     checkpoint_bytes: int | None = None
 
@@ -66,7 +68,9 @@ def scan(root: str) -> list[RunFiles]:
             state = "stale lock"
         else:
             continue
-        out.append(RunFiles(budget, rel, state, read_fraction(progress_path(ckpt)), age, size))
+        progress = progress_path(ckpt)
+        left = seconds_left(progress) if state == "running" else None
+        out.append(RunFiles(budget, rel, state, read_fraction(progress), left, age, size))
     return out
 
 
@@ -88,6 +92,8 @@ def report(runs: Sequence[RunFiles], budgets: Sequence[str] | None = None) -> st
             if r.state == "finished":
                 continue
             bits = [f"{r.fraction:.0%} done" if r.fraction is not None else "progress unknown"]
+            if r.left_s is not None:
+                bits.append(f"~{r.left_s / 3600:.1f} h left at its speed so far")
             if r.checkpoint_age_s is not None:
                 bits.append(f"checkpoint {r.checkpoint_bytes / 1e6:.0f} MB, saved "
                             f"{_age(r.checkpoint_age_s)}")

@@ -11,7 +11,13 @@ import pytest
 from pbmorl.core.progress import progress_bar, progress_reported_to
 from pbmorl.core.run import resumed_bar
 from reproduce import grid_progress
-from reproduce.grid_progress import GridProgress, ProgressFile, progress_path, read_fraction
+from reproduce.grid_progress import (
+    GridProgress,
+    ProgressFile,
+    progress_path,
+    read_fraction,
+    seconds_left,
+)
 from reproduce.runner import RecordStore, RunSpec, execute, run_grid
 
 SWIM = {"num_envs": 2, "num_steps": 64, "num_minibatches": 4, "update_epochs": 1,
@@ -81,3 +87,15 @@ def test_a_grid_run_writes_its_progress_file_and_the_store_removes_it(tmp_path):
     assert not os.path.exists(progress_path(ckpt)) and not os.path.exists(ckpt)
     run_grid([_spec(3)], str(tmp_path), workers=1, progress=False)
     assert not [p for p in os.listdir(os.path.dirname(ckpt)) if p.endswith(".progress")]
+
+
+def test_time_left_is_the_units_left_at_this_process_speed(tmp_path, monkeypatch):
+    path = str(tmp_path / "run.ckpt.progress")
+    clock = iter([1000.0, 1000.0, 1100.0, 1100.0])  # first report, its write; 100 s later
+    monkeypatch.setattr(grid_progress.time, "time", lambda: next(clock))
+    sink = ProgressFile(path, every_s=0.0)
+    sink(20, 100)  # a resumed run: 20 units done before this process
+    assert seconds_left(path) is None  # no unit done here yet
+    sink(30, 100)  # 10 units in 100 s: 70 left take 700 s
+    assert seconds_left(path) == pytest.approx(700.0)
+    assert seconds_left(str(tmp_path / "missing")) is None

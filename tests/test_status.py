@@ -12,7 +12,6 @@ import sys
 import pytest
 
 from reproduce import status
-from reproduce.grid_progress import ProgressFile
 
 
 def _touch(path, text="{}"):
@@ -30,7 +29,8 @@ def test_each_run_gets_its_state(tmp_path):
     _touch(str(base / "high_s0_a.json"))  # finished
     _lock(str(base / "moderate_s0_a.json.lock"), os.getpid())  # a live holder: running
     _touch(str(base / "moderate_s0_a.ckpt"), "x" * 2_000_000)
-    ProgressFile(str(base / "moderate_s0_a.ckpt.progress"), every_s=0.0)(3, 4)
+    _touch(str(base / "moderate_s0_a.ckpt.progress"), json.dumps(
+        {"done": 3, "total": 4, "time": 7200.0, "first_done": 1, "first_time": 0.0}))
     dead = subprocess.run([sys.executable, "-c", "import os; print(os.getpid())"],
                           capture_output=True, text=True, check=True)
     _lock(str(base / "stationary_s0_a.json.lock"), int(dead.stdout))  # its process is gone
@@ -45,7 +45,9 @@ def test_each_run_gets_its_state(tmp_path):
     assert runs["moderate_s0_a"].checkpoint_bytes == 2_000_000
     text = status.report(list(runs.values()))
     assert "go2-walk: 1 finished, 1 running, 1 interrupted" in text
-    assert "running     PBMORL/Go2-v0/moderate_s0_a: 75% done; checkpoint 2 MB" in text
+    assert runs["moderate_s0_a"].left_s == 3600.0  # 2 units in 2 h: the last one in 1 h
+    assert ("running     PBMORL/Go2-v0/moderate_s0_a: 75% done; ~1.0 h left at its speed so far; "
+            "checkpoint 2 MB") in text
     assert "smoke: 1 stale lock" in text
     assert "smoke" not in status.report(list(runs.values()), ["go2-walk"])
 
