@@ -21,6 +21,9 @@ is :class:`~reproduce.store.RecordStore`'s, see :mod:`reproduce.store`. Both, an
   ``distributed`` extra, and the suite installed on every node. Only the driver writes records.
   Every run uses ``threads`` (1) torch and BLAS threads, and a config with a ``moppo`` part gets
   ``torch_threads`` = ``threads`` unless set, so records do not depend on the executor.
+- **Order.** Runs start longest first (most training env steps; ties in the grid's order), so
+  the long population runs do not come last on a worker (Graham's LPT rule, as ``--plan``
+  schedules them); results are returned in the grid's order.
 - **Progress.** A bar over the grid: runs done/total, training env steps done/total (the specs'
   budgets) and the time left, estimated from the env steps run so far, with each run in flight
   and how far it is (its bar's count, from a progress file beside its checkpoint;
@@ -353,7 +356,9 @@ def run_grid(specs: Sequence[RunSpec], root: str | os.PathLike = RECORD_ROOT,
             results[s] = r
             store.tidy(s)
     bar = GridProgress(unique, results, progress)
-    todo = [s for s in unique if s not in results]
+    # longest first (training env steps; ties in grid order): a shorter makespan over the
+    # workers than the grid's own order, where the long population runs would come last
+    todo = sorted((s for s in unique if s not in results), key=lambda s: -s.total_env_steps)
     failures: list[tuple[RunSpec, BaseException]] = []
     try:
         if todo:

@@ -309,3 +309,18 @@ def test_ray_equals_local(reference, tmp_path):
 def test_unknown_executor(tmp_path):
     with pytest.raises(ValueError, match="executor"):
         run_grid(GRID[:1], tmp_path, executor="dask", progress=False)
+
+
+def test_runs_start_longest_first(tmp_path, monkeypatch):
+    started = []
+    real = runner.execute
+
+    def logged(spec, threads=1, **kw):
+        started.append(spec)
+        return real(spec, threads, **kw)
+
+    monkeypatch.setattr(runner, "execute", logged)
+    results = run_grid(GRID, tmp_path, workers=1, progress=False)
+    expected = sorted(GRID, key=lambda s: -s.total_env_steps)  # stable: ties in grid order
+    assert started == expected and started != GRID
+    assert [r.extra["run_spec"] for r in results] == [s.to_dict() for s in GRID]  # grid order
