@@ -54,7 +54,7 @@ from pbmorl.core.moppo import MOPPOConfig
 from pbmorl.core.moppo.config import config_from_dict
 from pbmorl.core.moppo.evaluate import Evaluator
 from pbmorl.core.moppo.normalize import ObsNormalizer
-from pbmorl.core.moppo.population import MOPPODivergedError
+from pbmorl.core.moppo.results import MOPPODivergedError
 from pbmorl.core.moppo.rollout import NonFiniteActionError
 from pbmorl.core.recording import RunRecorder
 from pbmorl.core.run import (

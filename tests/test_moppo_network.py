@@ -156,7 +156,7 @@ def test_torch_init_draws_linear_layers_bounds():
 
 def test_a_non_finite_loss_leaves_the_adaptive_rates_as_they_were(monkeypatch):
     from pbmorl.core.moppo import update
-    from pbmorl.core.moppo.population import MOPPODivergedError
+    from pbmorl.core.moppo.results import MOPPODivergedError
 
     tr = _trainer(desired_kl=0.01, learning_rate=1e-3)
     real = update._ppo_loss

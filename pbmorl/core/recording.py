@@ -35,7 +35,7 @@ import numpy as np
 from pbmorl.core.archive import ParetoArchive
 from pbmorl.core.decision import DecisionMakerStopped
 from pbmorl.core.interface import Budget, EvaluatedPoint, RunResult, RunStoppedError
-from pbmorl.core.moppo.population import MOPPODivergedError
+from pbmorl.core.moppo.results import MOPPODivergedError
 
 if TYPE_CHECKING:
     from pbmorl.core.moppo import MOPPO

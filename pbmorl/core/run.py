@@ -46,7 +46,7 @@ from pbmorl.core.recording import STOPS, RunRecorder, SlotSnapshot, slot_snapsho
 if TYPE_CHECKING:
     from pbmorl.core.checkpoint import Checkpoint
     from pbmorl.core.moppo import MOPPO
-    from pbmorl.core.moppo.population import IterationResult
+    from pbmorl.core.moppo.results import IterationResult
 
 __all__ = ["iterations_for", "progress_bar", "stops_keep_partial", "record_step",
            "train_recorded", "Resumable", "RunState", "resume_or_start", "resumable_range",
