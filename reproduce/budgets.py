@@ -27,6 +27,14 @@ network's update makes training 2.5× slower, 4.0k against 10.0k env steps/s for
 network and 5.8k for 256 → 128; 5 test runs per evaluation; scalarised PPO evaluates every 40
 iterations, about 2.5×10^5 env steps).
 
+``go2-4m`` (issue 23) is ``go2-walk``'s setup at 4×10^6 env steps per policy: the budget of
+Table 1 and Figs. 2 and 9 on this machine. The learning-curve check first holds at 3.4×10^6 steps
+(1.34 m/s, every episode surviving) and its evaluations from there to 4.7×10^6 are at 1.34–1.47 m/s
+(``results/go2-walk/go2_walk.csv``). The bound is time: a session's checkpoints do not outlive it
+here (the work tree is laid anew), so every run must finish inside one 3-hour session. Measured by
+``--plan`` on one idle core, PGMORL (6 policies, the slowest run) needs about 2.2 h at 4×10^6,
+2.8 h at 5×10^6 and (the same rates) 11 h at 2×10^7; a PBMORL run 1.7, 2.1 and 8.4 h.
+
 Everything else (seeding share, subtask counts, algorithm hyperparameters) is the algorithms'
 defaults. Evaluation steps are counted separately and not charged.
 
@@ -202,6 +210,12 @@ BUDGETS: dict[str, BudgetLevel] = {
         moppo={"go2": _WALK_GO2, "go2_5obj": _WALK_GO2},
         overrides={"Scalarized-PPO": {"eval_every": 40}},
         description="the Go2 at a budget where it learns to walk (reproduce.go2_walk)"),
+    "go2-4m": BudgetLevel(
+        "go2-4m", {"go2": 4_000_000, "go2_5obj": 4_000_000}, n_queries=40, seeds=1,
+        moppo={"go2": _WALK_GO2, "go2_5obj": _WALK_GO2},
+        overrides={"Scalarized-PPO": {"eval_every": 40}},
+        description="go2-walk's setup at 4e6 steps per policy: Table 1 and Figs. 2 and 9 on one "
+                    "machine, one PBMORL run inside one session"),
 }
 
 
