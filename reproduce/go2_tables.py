@@ -103,13 +103,31 @@ def _parse(exp: Go2Experiment, argv: Sequence[str] | None, budget: str = "small"
                             help="also render a GIF of each PBMORL row's chosen policy: the "
                                  "first STEPS steps of its first test episode "
                                  "(reproduce.watch), to <out>/videos/")
+    parser.add_argument("--rows", nargs="+", default=None, metavar="ALGORITHM[:PREFERENCE]",
+                        help="run only these rows, by registry name and, optionally, "
+                             "preference (e.g. Scalarized-PPO, PBMORL:high); the outputs go "
+                             "under <out>/partial/")
     args = parse_checked(parser, argv)
+    bad = [p for p in args.rows or () if not _selected(exp.rows, [p])]
+    if bad:
+        known = sorted({f"{r.algorithm}:{r.preference}" for r in exp.rows})
+        parser.error(f"--rows: no row matches {', '.join(bad)}; rows: {', '.join(known)}")
     if getattr(args, "videos", None) is not None and args.videos < 1:
         parser.error(f"--videos must be >= 1 (steps), got {args.videos}")
     unknown = sorted(set(args.only or ()) - set(envs.TASKS))  # a typo must not skip silently
     if unknown:
         parser.error(f"unknown task(s): {', '.join(unknown)}; choose from {', '.join(envs.TASKS)}")
     return args
+
+
+def _selected(rows: Sequence[Go2Row], patterns: Sequence[str] | None) -> list[Go2Row]:
+    """The rows that ``--rows`` names (all of them without it): ``ALGORITHM`` or
+    ``ALGORITHM:PREFERENCE``."""
+    if not patterns:
+        return list(rows)
+    wanted = [tuple(p.split(":", 1)) if ":" in p else (p, None) for p in patterns]
+    return [r for r in rows
+            if any(r.algorithm == a and p in (None, r.preference) for a, p in wanted)]
 
 
 def run_go2(exp: Go2Experiment, argv: Sequence[str] | None, budget: str = "small"
@@ -123,7 +141,8 @@ def run_go2(exp: Go2Experiment, argv: Sequence[str] | None, budget: str = "small
         print(f"{exp.name}: skipped ({exp.task_id} is not in --only)", flush=True)
         return Go2Context(exp, budget, [], {}, out, "", 0, skipped=True)
     seeds = list(range(args.seeds if args.seeds is not None else go2_seeds(budget)))
-    cells = [(row, seed) for row in exp.rows for seed in seeds]
+    rows = _selected(exp.rows, args.rows)
+    cells = [(row, seed) for row in rows for seed in seeds]
     specs: list[RunSpec] = [exp.spec(row, seed, budget) for row, seed in cells]
     words = list(sys.argv[1:] if argv is None else argv)
     command = " ".join(["python", "-m", f"reproduce.{exp.name}", *map(shlex.quote, words)])
@@ -135,13 +154,14 @@ def run_go2(exp: Go2Experiment, argv: Sequence[str] | None, budget: str = "small
         return Go2Context(exp, budget, seeds, {}, out, command, len(cells), planned=True)
     results = run_or_load(specs, args, command)
     done = {cell: r for cell, r in zip(cells, results, strict=True) if r is not None}
-    whole = len(seeds) == go2_seeds(budget)
+    whole = len(seeds) == go2_seeds(budget) and len(rows) == len(exp.rows)
     if args.no_run or not whole:  # never over a whole grid's outputs
         out = os.path.join(out, "partial")
     os.makedirs(out, exist_ok=True)
     complete = not args.no_run and whole and len(done) == len(cells)
-    return Go2Context(exp, budget, seeds, done, out, command, len(cells), complete=complete,
-                      runs=args.runs, specs=dict(zip(specs, results, strict=True)),
+    return Go2Context(exp, budget, seeds, done, out, command, len(exp.rows) * len(seeds),
+                      complete=complete, runs=args.runs,
+                      specs=dict(zip(specs, results, strict=True)),
                       videos=getattr(args, "videos", None))
 
 

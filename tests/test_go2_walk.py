@@ -75,3 +75,19 @@ def test_summary_says_holds_not_tested_or_does_not_hold():
     assert "**not tested**" in verdict([(100, 0.1, 1.0)])
     assert "**does not hold**" in verdict([(go2_walk.STEP_LIMIT, 0.1, 1.0)])
     assert "**does not hold**" in verdict([(go2_walk.STEP_LIMIT + 10, 1.5, 1.0)])
+
+
+def test_the_table_budget_is_the_walk_setup_past_the_committed_curves_first_walk():
+    # go2-4m (Table 1, Figs. 2 and 9) trains as go2-walk does, for fewer steps: at least as many
+    # as the committed learning curve needed to walk (read from its CSV, not from the code)
+    import pandas as pd
+
+    walk, table = get_budget("go2-walk"), get_budget("go2-4m")
+    assert table.moppo == walk.moppo and table.overrides == walk.overrides
+    assert (table.n_queries, table.seeds, table.protocol) == (40, 1, "paper")
+    from pathlib import Path
+
+    curve = pd.read_csv(Path(__file__).parents[1] / "results" / "go2-walk" / "go2_walk.csv")
+    fast = curve[(curve.row == FAST) & (curve.speed >= go2_walk.SPEED_TARGET)
+                 & (curve.survived >= 1.0)]
+    assert int(fast.env_steps.min()) <= table.steps("Go2-v0") < walk.steps("Go2-v0")

@@ -182,3 +182,25 @@ def test_table5_prints_both_objective_vectors(tmp_path):
     assert json.loads(got.objectives) == F
     assert "| [0.1, -600.0, 70.0, 96.0, 99.0] | [0.10, 98.0, 98.8, 99.4, 99.9] |" in to_markdown(
         ctx, table, [])
+
+
+def test_rows_selects_by_algorithm_and_preference(tmp_path, capsys):
+    from reproduce.go2_tables import _selected, go2_table_main
+
+    table1 = get_go2_experiment("table1")
+    ppo = _selected(table1.rows, ["Scalarized-PPO"])
+    assert len(ppo) == 10 and {r.algorithm for r in ppo} == {"Scalarized-PPO"}
+    high = _selected(table1.rows, ["PBMORL:high"])
+    assert [(r.algorithm, r.preference) for r in high] == [("PBMORL", "high")]
+    assert len(_selected(table1.rows, ["PBMORL:high", "Scalarized-PPO"])) == 11
+    assert _selected(table1.rows, None) == list(table1.rows)
+    common = ["--budget", "smoke", "--runs", str(tmp_path / "runs"), "--out", str(tmp_path),
+              "--no-run", "--no-progress"]
+    with pytest.raises(SystemExit) as stop:  # a typo names the rows there are
+        go2_table_main(table1, [*common, "--rows", "PBMORL:fast"])
+    assert stop.value.code == 2 and "PBMORL:high" in capsys.readouterr().err
+    assert go2_table_main(table1, [*common, "--rows", "PBMORL:high"]) == 0
+    printed = capsys.readouterr().out
+    assert "table1: 1 runs" in printed and "0 of 13 runs finished" in printed
+    assert (tmp_path / "partial" / "table1.csv").exists()
+    assert not (tmp_path / "table1.csv").exists()  # a row subset never writes the whole table
