@@ -9,23 +9,45 @@ differ. The three Go2 records were regenerated once, deliberately, when the Go2 
 §8's fast contact (pyramidal cone, condim-3 feet; issue 23), after the shared core had been
 checked against the old ones. If a change means to alter behaviour, regenerate them with
 ``python -m tests.test_records_unchanged --write`` and say why in the commit.
+
+Records are equal bit for bit only on the same kind of machine: another CPU (AVX2 against
+AVX-512, Intel against AMD) takes other MKL and ATen kernels, floats differ in the last bits and
+the runs' discrete choices drift. So the fixtures carry the machine they were written on
+(``MACHINE.json``: CPU model and SIMD flags, torch's CPU capability, library versions) and the
+commit whose code wrote them (``BASELINE``). On another machine the test first rewrites the
+fixtures with that commit's code on this machine (``git archive`` into a temporary folder,
+about as long as the test itself) and compares with those; without git or that commit it skips
+and says why. After a deliberate behaviour change, commit the code, then ``--write`` and put that
+commit in ``BASELINE``.
 """
 
 from __future__ import annotations
 
 import json
 import math
+import os
+import platform
+import subprocess
 import sys
 from pathlib import Path
 
+import mujoco
+import numpy
 import pytest
+import scipy
+import torch
 
 from reproduce.budgets import get_budget
 from reproduce.experiments import get_experiment
 from reproduce.go2_experiments import get_go2_experiment
 from reproduce.runner import RunSpec, execute
 
+ROOT = Path(__file__).resolve().parents[1]
 DATA = Path(__file__).parent / "data" / "records_before"
+MACHINE = DATA / "MACHINE.json"  # the machine the fixtures were written on
+BASELINE = DATA / "BASELINE"  # the commit whose code wrote them
+_SIMD = ("sse4_2", "avx", "avx2", "fma", "avx512f", "avx512bw", "avx512vl", "avx512_vnni",
+         "avx512_bf16", "amx_tile")
 TASKS = ("MO-Swimmer-v2", "MMSD-v1")
 TABLES = ("table6", "table7", "table8", "table10", "table12")
 # keys whose values are timings, not behaviour
@@ -85,17 +107,63 @@ def _record(spec: RunSpec) -> dict:
     return record
 
 
+def machine() -> dict:
+    """What decides a record's last bits besides the code: CPU, kernels, library versions."""
+    info: dict[str, str] = {}
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            key, _, value = (part.strip() for part in line.partition(":"))
+            if key in ("vendor_id", "model name", "cpu family", "model", "flags"):
+                info.setdefault(key, value)
+    except OSError:
+        info["model name"] = platform.processor()
+    flags = set(info.pop("flags", "").split())
+    return {**info, "simd": [f for f in _SIMD if f in flags],
+            "torch_cpu": torch.backends.cpu.get_cpu_capability(), "torch": torch.__version__,
+            "numpy": numpy.__version__, "scipy": scipy.__version__,
+            "mujoco": mujoco.__version__, "python": platform.python_version()}
+
+
+def _baseline_records(folder: Path) -> Path:
+    """The fixtures rewritten on this machine by the code of the commit in ``BASELINE``."""
+    commit = BASELINE.read_text().strip()
+    archive = subprocess.run(["git", "-C", str(ROOT), "archive", commit, "pbmorl", "baselines",
+                              "envs", "reproduce", "tests"], capture_output=True)
+    if archive.returncode != 0:
+        pytest.skip(f"the fixtures were written on another machine and commit {commit} is not "
+                    f"in this clone to rewrite them here: {archive.stderr.decode().strip()}")
+    subprocess.run(["tar", "-x", "-C", str(folder)], input=archive.stdout, check=True)
+    env = {**os.environ, "OMP_NUM_THREADS": "1"}
+    subprocess.run([sys.executable, "-m", "tests.test_records_unchanged", "--write"],
+                   cwd=folder, env=env, check=True, capture_output=True, timeout=3600)
+    return folder / "tests" / "data" / "records_before"
+
+
+@pytest.fixture(scope="module")
+def before(tmp_path_factory) -> Path:
+    """The folder of the records to compare with (module docstring)."""
+    if json.loads(MACHINE.read_text()) == machine():
+        return DATA
+    return _baseline_records(tmp_path_factory.mktemp("baseline"))
+
+
+def test_the_fixtures_name_their_machine_and_commit():
+    assert set(json.loads(MACHINE.read_text())) == set(machine())
+    commit = BASELINE.read_text().strip()
+    assert len(commit) == 40 and int(commit, 16) >= 0
+
+
 CASES = cases()
 
 
 @pytest.mark.parametrize("spec", CASES, ids=[_name(s)[:-5] for s in CASES])
-def test_record_equals_the_one_before_the_refactor(spec: RunSpec) -> None:
-    path = DATA / _name(spec)
+def test_record_equals_the_one_before_the_refactor(spec: RunSpec, before: Path) -> None:
+    path = before / _name(spec)
     assert path.exists(), f"no record before the change for {spec.label()}: {path.name}"
-    before = json.loads(path.read_text())
+    old = json.loads(path.read_text())
     after = _record(spec)
-    for key in sorted(set(before) | set(after)):
-        assert after.get(key) == before.get(key), f"{spec.label()}: field {key!r} differs"
+    for key in sorted(set(old) | set(after)):
+        assert after.get(key) == old.get(key), f"{spec.label()}: field {key!r} differs"
 
 
 if __name__ == "__main__":
@@ -107,3 +175,4 @@ if __name__ == "__main__":
     for spec in CASES:
         (DATA / _name(spec)).write_text(json.dumps(_record(spec), sort_keys=True) + "\n")
         print("wrote", _name(spec))
+    MACHINE.write_text(json.dumps(machine(), indent=1) + "\n")
