@@ -324,3 +324,27 @@ def test_runs_start_longest_first(tmp_path, monkeypatch):
     expected = sorted(GRID, key=lambda s: -s.total_env_steps)  # stable: ties in grid order
     assert started == expected and started != GRID
     assert [r.extra["run_spec"] for r in results] == [s.to_dict() for s in GRID]  # grid order
+
+
+def test_cpu_shares_split_the_cpus_without_overlap():
+    from reproduce.runner import cpu_share
+
+    assert [cpu_share([0, 1], 2, i) for i in range(2)] == [[0], [1]]
+    assert [cpu_share([3, 1, 2, 0, 4], 2, i) for i in range(2)] == [[0, 1, 2], [3, 4]]
+    assert cpu_share([0, 1], 3, 2) == [0, 1]  # more workers than CPUs: no pinning
+    assert cpu_share([0, 1, 2, 3], 2, 3) == [2, 3]  # a replacement worker wraps round
+
+
+@pytest.mark.skipif(not hasattr(os, "sched_setaffinity") or len(os.sched_getaffinity(0)) < 2,
+                    reason="needs Linux and 2 CPUs")
+def test_pool_workers_keep_to_their_share():
+    from reproduce.runner import _LocalPool
+
+    cpus = sorted(os.sched_getaffinity(0))
+    pool = _LocalPool(2)
+    try:
+        seen = [pool.pool.submit(os.sched_getaffinity, 0).result(timeout=120) for _ in range(4)]
+    finally:
+        pool.close(False)
+    half = len(cpus) // 2
+    assert all(len(s) in (half, len(cpus) - half) and s <= set(cpus) for s in seen)
