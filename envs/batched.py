@@ -214,6 +214,9 @@ class BatchPickling:
     state back, so the restored env continues bit for bit. The attributes :meth:`_bind_batch`
     sets (the batch and its live views) are not pickled. Derived fields (positions of bodies,
     sensors, forces) are recomputed by the next step, as after any write to the state.
+    An env whose physics threads were left to the default takes the default of the process that
+    restores it (a checkpoint resumed in a pool worker keeps to that worker's CPUs); threads do
+    not change the results.
     """
 
     batch: mujoco.batch.Batch
@@ -230,6 +233,8 @@ class BatchPickling:
     def __setstate__(self, state: dict) -> None:
         state = dict(state)
         rows = state.pop("_batch_rows")
+        if state.get("_nthread_auto", False):
+            state["nthread"] = min(default_threads(), state["num_envs"])
         self.__dict__.update(state)
         self._bind_batch()
         for name, value in rows.items():
@@ -259,6 +264,7 @@ class BatchedMujocoEnv(BatchPickling, BatchedEnv):
         self.kernel = make_kernel(task_id, self.model, spec.frame_skip)
         self.action_low = self.kernel.action_low.copy()
         self.action_high = self.kernel.action_high.copy()
+        self._nthread_auto = nthread is None  # a restored env re-derives it (BatchPickling)
         nthread = default_threads() if nthread is None else check_num_envs(nthread)
         self.nthread = min(nthread, self.num_envs)
         self._bind_batch()

@@ -105,6 +105,7 @@ class BatchedGo2Env(BatchPickling, BatchedEnv):
                                                                 lay.leg_sensors)
         self.action_low = np.full(ACT_DIM, -CLIP)
         self.action_high = np.full(ACT_DIM, CLIP)
+        self._nthread_auto = nthread is None  # a restored env re-derives it (BatchPickling)
         nthread = default_threads() if nthread is None else check_num_envs(nthread)
         self.nthread = min(nthread, self.num_envs)
         self._bind_batch()

@@ -67,3 +67,14 @@ def test_a_pickled_trainer_continues_as_the_original(task):
         np.testing.assert_array_equal(a.objectives, b.objectives)
     for key, value in trainer.snapshot(0).items():
         np.testing.assert_array_equal(value, copy.snapshot(0)[key])
+
+
+@pytest.mark.parametrize("task", ["MO-Hopper-v2", "Go2-v0"])
+def test_default_physics_threads_follow_the_restoring_process(task, monkeypatch):
+    import envs.batched
+
+    auto = envs.make_batched(task, 3, seed=0)
+    fixed = envs.make_batched(task, 3, seed=0, nthread=2)
+    monkeypatch.setattr(envs.batched, "default_threads", lambda: 1)  # a worker pinned to 1 CPU
+    assert pickle.loads(pickle.dumps(auto)).nthread == 1
+    assert pickle.loads(pickle.dumps(fixed)).nthread == 2  # an explicit count is kept
