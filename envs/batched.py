@@ -225,6 +225,13 @@ class BatchPickling:
     def _bind_batch(self) -> None:
         raise NotImplementedError
 
+    def _set_threads(self, nthread: int | None) -> None:
+        """Physics threads: ``nthread``, or (None) the CPUs this process may use, at most one
+        per copy; a default is re-derived by the process that restores the env."""
+        self._nthread_auto = nthread is None
+        nthread = default_threads() if nthread is None else check_num_envs(nthread)
+        self.nthread = min(nthread, self.num_envs)
+
     def __getstate__(self) -> dict:
         state = {k: v for k, v in self.__dict__.items() if k not in self._BOUND}
         state["_batch_rows"] = {f: np.array(self.batch.bind(f)) for f in _INTEGRATION_FIELDS}
@@ -264,9 +271,7 @@ class BatchedMujocoEnv(BatchPickling, BatchedEnv):
         self.kernel = make_kernel(task_id, self.model, spec.frame_skip)
         self.action_low = self.kernel.action_low.copy()
         self.action_high = self.kernel.action_high.copy()
-        self._nthread_auto = nthread is None  # a restored env re-derives it (BatchPickling)
-        nthread = default_threads() if nthread is None else check_num_envs(nthread)
-        self.nthread = min(nthread, self.num_envs)
+        self._set_threads(nthread)
         self._bind_batch()
         lo, hi = min(divergence_warnings), max(divergence_warnings) + 1
         assert list(range(lo, hi)) == sorted(divergence_warnings)

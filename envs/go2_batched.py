@@ -23,7 +23,7 @@ import mujoco
 import mujoco.batch
 import numpy as np
 
-from envs.batched import BatchedEnv, BatchPickling, default_threads
+from envs.batched import BatchedEnv, BatchPickling
 from envs.go2 import (
     ACT_DIM,
     ACTION_SCALE,
@@ -45,7 +45,6 @@ from envs.go2 import (
 from envs.go2_model import DEFAULT_Q, build_go2
 from envs.kernels import divergence_warnings
 from envs.registry import UnknownTaskError, task_spec
-from envs.validation import check_num_envs
 
 __all__ = ["BatchedGo2Env", "MEASURES", "GO2_REWARDS"]
 
@@ -105,9 +104,7 @@ class BatchedGo2Env(BatchPickling, BatchedEnv):
                                                                 lay.leg_sensors)
         self.action_low = np.full(ACT_DIM, -CLIP)
         self.action_high = np.full(ACT_DIM, CLIP)
-        self._nthread_auto = nthread is None  # a restored env re-derives it (BatchPickling)
-        nthread = default_threads() if nthread is None else check_num_envs(nthread)
-        self.nthread = min(nthread, self.num_envs)
+        self._set_threads(nthread)
         self._bind_batch()
         lo, hi = min(divergence_warnings), max(divergence_warnings) + 1
         assert list(range(lo, hi)) == sorted(divergence_warnings)

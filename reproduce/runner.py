@@ -188,7 +188,7 @@ def _init_worker(counter: Any = None, workers: int = 0) -> None:
     if counter is not None and hasattr(os, "sched_setaffinity"):
         with counter.get_lock():
             index, counter.value = counter.value, counter.value + 1
-        os.sched_setaffinity(0, cpu_share(sorted(os.sched_getaffinity(0)), workers, index))
+        os.sched_setaffinity(0, cpu_share(os.sched_getaffinity(0), workers, index))
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.signal(signal.SIGTERM, signal.SIG_DFL)
     os.environ.update(_THREAD_ENV)
