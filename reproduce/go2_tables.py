@@ -11,7 +11,8 @@ average torque (N·m) are the evaluation measures of :mod:`pbmorl.core.moppo.eva
 distance / total time and the mean over all steps of ‖τ‖₂, over the evaluation protocol's test runs;
 go2.md §7). Written under ``results/<budget>/``: ``<name>.csv`` (tidy: one row per table row and
 metric, mean, std, seeds, the paper's value), ``<name>_seeds.csv`` (every run's chosen policy),
-``.md`` and ``.tex``.
+``<name>_claims.csv`` (Tables 1 and 5: the paper's claims, ours beside the paper's, and whether
+each holds), ``.md`` and ``.tex``.
 """
 
 from __future__ import annotations
@@ -45,7 +46,7 @@ from reproduce.go2_experiments import Go2Experiment, Go2Row, go2_seeds
 from reproduce.plan import plan_runs
 from reproduce.runner import RECORD_ROOT, RunSpec
 
-__all__ = ["Go2Context", "run_go2", "per_seed", "summarise", "claims", "to_markdown",
+__all__ = ["Go2Context", "run_go2", "per_seed", "summarise", "claims", "claim_table", "to_markdown",
            "to_latex", "go2_table_main", "go2_fig_main", "METRICS"]
 
 METRICS = {"avg_speed_mps": ("speed", "average speed (m/s)"),
@@ -224,32 +225,55 @@ def summarise(ctx: Go2Context, seeds_df: pd.DataFrame) -> pd.DataFrame:
     return pd.DataFrame(out)
 
 
-def claims(ctx: Go2Context, seeds_df: pd.DataFrame) -> list[str]:
-    """The paper's qualitative claims about Tables 1 and 5, checked on our numbers (seed means);
-    none for the sensitivity tables."""
+MODERATE_TARGET = 2.5  # m/s, the moderate profile's target (go2.md §6)
+MODERATE_TOLERANCE = 0.5  # m/s: "near the target" for the verdict (paper: 0.10 away)
+PAPER_DOMINATED = (9, 10)  # Table 1: 9 of the 10 scalarised-PPO policies dominated (all but c5)
+CLAIM_COLUMNS = ["claim", "ours", "paper", "holds"]
+
+
+def claim_table(ctx: Go2Context, seeds_df: pd.DataFrame) -> pd.DataFrame:
+    """The paper's qualitative claims about Tables 1 and 5, checked on our numbers (seed means):
+    one row per claim whose rows have finished, with ``ours`` and ``paper`` as text and
+    ``holds`` ("yes"/"no"). Empty for the sensitivity tables.
+
+    - order: PBMORL's speeds stationary < moderate < high;
+    - moderate: the moderate profile's speed within ``MODERATE_TOLERANCE`` m/s of 2.5 m/s;
+    - dominated: at least the paper's share (9 of 10) of the scalarised-PPO policies present is
+      dominated in objective space by some PBMORL policy (maximisation of both objectives).
+    """
+    rows: list[dict[str, str]] = []
     if not len(seeds_df) or ctx.exp.name not in ("table1", "table5"):
-        return []
+        return pd.DataFrame(rows, columns=CLAIM_COLUMNS)
     pb = seeds_df[seeds_df.setting.str.startswith("PBMORL")]
-    lines = []
     by_pref = pb.groupby("preference")["avg_speed_mps"].mean().to_dict()
-    if {"Stationary", "Moderate speed", "High speed"} <= set(by_pref):
-        order = by_pref["Stationary"] < by_pref["Moderate speed"] < by_pref["High speed"]
-        lines.append(f"- PBMORL's speeds are ordered stationary < moderate < high (paper: yes): "
-                     f"{'yes' if order else 'no'} ({by_pref['Stationary']:.3f}, "
-                     f"{by_pref['Moderate speed']:.3f}, {by_pref['High speed']:.3f} m/s).")
+    names = ("Stationary", "Moderate speed", "High speed")
+    if set(names) <= set(by_pref):
+        v = [by_pref[n] for n in names]
+        rows.append({"claim": "PBMORL's speeds are ordered stationary < moderate < high",
+                     "ours": ", ".join(f"{x:.3f}" for x in v) + " m/s", "paper": "yes",
+                     "holds": "yes" if v[0] < v[1] < v[2] else "no"})
     if "Moderate speed" in by_pref:
-        gap = abs(by_pref["Moderate speed"] - 2.5)
-        lines.append(f"- PBMORL's moderate-speed policy is {gap:.3f} m/s from the 2.5 m/s target "
-                     "(paper: 0.10).")
+        gap = abs(by_pref["Moderate speed"] - MODERATE_TARGET)
+        rows.append({"claim": f"PBMORL's moderate-speed policy is within {MODERATE_TOLERANCE} "
+                              f"m/s of the {MODERATE_TARGET} m/s target",
+                     "ours": f"{gap:.3f} m/s away", "paper": "0.10 m/s away",
+                     "holds": "yes" if gap <= MODERATE_TOLERANCE else "no"})
     ppo = seeds_df[seeds_df.setting.str.startswith("Scalarized")]
     if len(pb) and len(ppo):
-        def vec(df: pd.DataFrame) -> np.ndarray:
-            return np.array([json.loads(x) for x in df.objectives])
-        P, Q = vec(pb), vec(ppo)
+        P, Q = (np.array([json.loads(x) for x in df.objectives]) for df in (pb, ppo))
         dominated = sum(bool(((P >= q).all(axis=1) & (P > q).any(axis=1)).any()) for q in Q)
-        lines.append(f"- Scalarised-PPO policies dominated in objective space by a PBMORL policy: "
-                     f"{dominated} of {len(Q)} (paper: 9 of 10, all but π^c5).")
-    return lines
+        k, n = PAPER_DOMINATED
+        rows.append({"claim": "Scalarised-PPO policies are dominated in objective space by a "
+                              "PBMORL policy",
+                     "ours": f"{dominated} of {len(Q)}", "paper": f"{k} of {n}, all but π^c5",
+                     "holds": "yes" if dominated * n >= k * len(Q) else "no"})
+    return pd.DataFrame(rows, columns=CLAIM_COLUMNS)
+
+
+def claims(ctx: Go2Context, seeds_df: pd.DataFrame) -> list[str]:
+    """:func:`claim_table` as Markdown bullets."""
+    return [f"- {r.claim} (paper: {r.paper}): **{r.holds}** ({r.ours})."
+            for r in claim_table(ctx, seeds_df).itertuples()]
 
 
 def _fmt(mean: float, std: float) -> str:
@@ -314,6 +338,11 @@ def write_go2_table(ctx: Go2Context) -> pd.DataFrame:
     base = os.path.join(ctx.out, ctx.exp.name)
     table.to_csv(f"{base}.csv", index=False)
     seeds_df.to_csv(f"{base}_seeds.csv", index=False)
+    checks = claim_table(ctx, seeds_df)
+    if len(checks):
+        checks.to_csv(f"{base}_claims.csv", index=False)
+    elif os.path.exists(f"{base}_claims.csv"):  # an earlier write's claims no longer apply
+        os.remove(f"{base}_claims.csv")
     md = to_markdown(ctx, table, claims(ctx, seeds_df))
     with open(f"{base}.md", "w") as fh:
         fh.write(md)

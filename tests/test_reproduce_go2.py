@@ -16,7 +16,15 @@ from pbmorl.core.interface import Budget, RunResult
 from reproduce import registry
 from reproduce.budgets import get_budget
 from reproduce.go2_experiments import GO2_EXPERIMENTS, get_go2_experiment
-from reproduce.go2_tables import Go2Context, claims, per_seed, summarise, to_latex, to_markdown
+from reproduce.go2_tables import (
+    Go2Context,
+    claim_table,
+    claims,
+    per_seed,
+    summarise,
+    to_latex,
+    to_markdown,
+)
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
@@ -97,9 +105,11 @@ def test_summary_means_paper_values_and_claims(tmp_path):
                                              "none")].label)].iloc[0]
     assert missing.seeds == 0 and np.isnan(missing["mean"])
     lines = claims(ctx, seeds)
-    assert "yes (0.020, 2.400, 5.000 m/s)" in lines[0]
-    assert "0.100 m/s from the 2.5 m/s target" in lines[1]
-    assert "1 of 2" in lines[2]  # b1 is dominated by π p1, c5 by no PBMORL policy
+    assert "**yes** (0.020, 2.400, 5.000 m/s)" in lines[0]
+    assert "**yes** (0.100 m/s away)" in lines[1]
+    assert "**no** (1 of 2)" in lines[2]  # b1 is dominated by π p1, c5 by no PBMORL policy
+    # the paper's 9 of 10 as the bar: 1 of 2 falls short, 2 of 2 would reach it
+    assert list(claim_table(ctx, seeds).holds) == ["yes", "yes", "no"]
     md = to_markdown(ctx, table, lines)
     assert "| Stationary | PBMORL | pi^{p_1} | 0.020 ± 0.014 | 0.0039 |" in md
     assert "Partial" in md and "\\hline" in to_latex(ctx, table)

@@ -1,0 +1,69 @@
+"""The README's verdict is what the committed CSVs say, and renders claims as they are."""
+
+from __future__ import annotations
+
+import os
+
+import pandas as pd
+import pytest
+
+from reproduce import verdict
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+
+
+def test_committed_readme_matches_the_committed_csvs():
+    with open(os.path.join(ROOT, "README.md")) as fh:
+        readme = fh.read()
+    assert verdict.render(readme, os.path.join(ROOT, "results")) == readme, (
+        "README.md's verdict differs from results/: run python -m reproduce.verdict")
+
+
+def _write_go2(folder, claims, seeds):
+    os.makedirs(folder, exist_ok=True)
+    pd.DataFrame(seeds).to_csv(os.path.join(folder, "table1_seeds.csv"), index=False)
+    pd.DataFrame([{"setting": "PBMORL", "metric": "avg_speed_mps", "paper": 5.5442},
+                  {"setting": "PBMORL", "metric": "avg_torque_nm", "paper": 28.4631}]).to_csv(
+        os.path.join(folder, "table1.csv"), index=False)
+    if claims is not None:
+        pd.DataFrame(claims).to_csv(os.path.join(folder, "table1_claims.csv"), index=False)
+
+
+def _seed(pref, setting, speed, survived=1.0):
+    return {"preference": pref, "setting": setting, "seed": 0, "avg_speed_mps": speed,
+            "survived": survived}
+
+
+def test_go2_block_marks_each_claim_and_prefers_the_whole_table(tmp_path):
+    results = tmp_path / "results"
+    readme = "# x\n<!-- verdict:go2 -->\nold text\n<!-- /verdict:go2 -->\ntail\n"
+    # nothing run yet
+    assert "no finished run yet" in verdict.render(readme, str(results))
+    seeds = [_seed("High speed", "PBMORL", 3.2, 0.8),
+             _seed("—", "Scalarized PPO basic reward [0.9, 0.1]", 2.0)]
+    _write_go2(results / "go2-4m" / "partial", None, seeds)  # no claim checkable: no CSV
+    text = verdict.render(readme, str(results))
+    assert "2 of its 13 rows so far (partial)" in text and "no claim of the paper" in text
+    assert "fastest 3.200 m/s (paper: 5.5442)" in text and "survived share" in text
+    assert "old text" not in text and text.endswith("<!-- /verdict:go2 -->\ntail\n")
+    claims = [{"claim": "A", "ours": "1 of 2", "paper": "9 of 10", "holds": "no"},
+              {"claim": "B", "ours": "0.1 m/s away", "paper": "0.10 m/s away", "holds": "yes"}]
+    _write_go2(results / "go2-4m", claims, seeds)  # the whole table wins over the partial one
+    text = verdict.render(readme, str(results))
+    assert "all 13 rows" in text and "partial" not in text
+    assert "- A: **does not hold** (ours 1 of 2; paper 9 of 10)." in text
+    assert "- B: **holds** (ours 0.1 m/s away; paper 0.10 m/s away)." in text
+    assert verdict.render(text, str(results)) == text  # idempotent
+
+
+def test_missing_markers_and_check_mode(tmp_path, capsys):
+    with pytest.raises(ValueError, match="verdict:go2"):
+        verdict.render("# no markers\n", str(tmp_path))
+    readme = tmp_path / "README.md"
+    readme.write_text("<!-- verdict:go2 -->\nstale\n<!-- /verdict:go2 -->\n")
+    args = ["--readme", str(readme), "--results", str(tmp_path / "results")]
+    assert verdict.main([*args, "--check"]) == 1 and "stale" in readme.read_text()
+    assert verdict.main(args) == 0 and "stale" not in readme.read_text()
+    assert verdict.main([*args, "--check"]) == 0
+    readme.write_text("nothing\n")
+    assert verdict.main(args) == 2 and "no '<!-- verdict:go2 -->'" in capsys.readouterr().err
