@@ -38,7 +38,8 @@ from reproduce.experiments import Experiment
 from reproduce.runner import RunSpec
 
 __all__ = ["score", "golden_for", "summarise", "sign_checks", "outcome", "min_rank_sum_p",
-           "to_markdown", "to_latex", "golden_note", "METRIC_NAMES", "DECIMALS", "OUTCOMES"]
+           "to_markdown", "to_latex", "golden_note", "sign_summary", "METRIC_NAMES", "DECIMALS",
+           "OUTCOMES"]
 
 METRIC_NAMES = {"eps_star": "ε*", "eps_bar": "ε̄"}
 _METRICS = {"eps_star": eps_star, "eps_bar": eps_bar}
@@ -207,7 +208,7 @@ def _counts(outcomes: pd.Series) -> str:
     return f"wins {c['win']}, loses {c['loss']}, level {c['level']} of {len(known)}"
 
 
-def _sign_summary(signs: pd.DataFrame) -> list[str]:
+def sign_summary(signs: pd.DataFrame) -> list[str]:
     """One line per (peer, metric): the reference column's wins, losses and level rows, ours and
     the paper's, how many outcomes agree, and the rows with p < 0.05."""
     lines = []
@@ -274,7 +275,7 @@ def to_markdown(exp: Experiment, table: pd.DataFrame, signs: pd.DataFrame, heade
               "(lower mean ε), loss, or level (means equal at the printed 3 decimals, e.g. both "
               "at the golden value, ε = 0; the paper's ≈); per-row outcomes and rank-sum p in "
               f"`{exp.name}_signs.csv`.", "", _p_note(signs), ""]
-    lines += _sign_summary(signs)
+    lines += sign_summary(signs)
     return "\n".join(lines) + "\n"
 
 

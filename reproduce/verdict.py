@@ -8,6 +8,9 @@ Each verdict block of the README sits between ``<!-- verdict:NAME -->`` and
 and exits 1 when a block differs from what the CSVs give (a test runs it on the committed
 README). Blocks:
 
+- ``replication``: PBMORL against each peer in Tables 6 and 7 at the ``small`` budget, under each
+  protocol (``results/small{,-equal-compute}/table{6,7}_signs.csv``, from
+  :func:`reproduce.tables.sign_checks`): rows won, lost and level, ours beside the paper's;
 - ``go2``: Table 1's claims at the Go2 budget (``results/go2-4m/table1_claims.csv``, or the
   partial table's while the grid is unfinished), from :func:`reproduce.go2_tables.claim_table`.
 """
@@ -22,12 +25,46 @@ from collections.abc import Callable, Sequence
 
 import pandas as pd
 
-from reproduce.budgets import get_budget
+from reproduce.budgets import PROTOCOLS, folder_name, get_budget, protocol_summary
+from reproduce.tables import sign_summary
 
-__all__ = ["BLOCKS", "go2_block", "render", "main"]
+__all__ = ["BLOCKS", "replication_block", "go2_block", "render", "main"]
 
 GO2_BUDGET = "go2-4m"
 GO2_ROWS = 13  # Table 1's rows: PBMORL's three profiles and ten scalarised-PPO policies
+
+
+REPLICATION_BUDGET = "small"
+
+
+def replication_block(results: str) -> list[str]:
+    """Per protocol and table: PBMORL's wins, losses and level rows against each peer, ours and
+    the paper's, from the ``_signs.csv`` files of the ``small`` budget's folders; one line
+    naming the commands of those not run yet."""
+    lines, missing = [], []
+    budget = get_budget(REPLICATION_BUDGET)
+    for protocol in PROTOCOLS:
+        folder = folder_name(budget.name, protocol)
+        for table in ("table6", "table7"):
+            path = os.path.join(results, folder, f"{table}_signs.csv")
+            if not os.path.exists(path):
+                flag = "" if protocol == "paper" else f" --protocol {protocol}"
+                missing.append(f"`python -m reproduce.{table} --budget {budget.name}{flag}`")
+                continue
+            signs = pd.read_csv(path)
+            seeds = int(signs[["seeds_reference", "seeds_peer"]].min().min()) if len(
+                signs) else 0
+            rel = os.path.relpath(os.path.join(results, folder, f"{table}.md"),
+                                  os.path.dirname(results) or ".")
+            lines += [f"**[Table {table[-1]}]({rel}), `{budget.name}` budget, "
+                      f"{protocol_summary(protocol)}** (at least "
+                      f"{seeds} seed(s) a cell; level: equal at the printed precision):", "",
+                      *sign_summary(signs), ""]
+    if missing:
+        lines.append(f"**PBMORL against its peers (Tables 6 and 7, `{budget.name}` budget, "
+                     f"{budget.seeds} seeds)**: not run yet on the current code: "
+                     f"{', '.join(missing)}.")
+    return lines[:-1] if lines and lines[-1] == "" else lines
 
 
 def _go2_source(results: str) -> tuple[str, bool] | None:
@@ -73,7 +110,8 @@ def go2_block(results: str) -> list[str]:
     return lines
 
 
-BLOCKS: dict[str, Callable[[str], list[str]]] = {"go2": go2_block}
+BLOCKS: dict[str, Callable[[str], list[str]]] = {"replication": replication_block,
+                                                  "go2": go2_block}
 
 
 def _pattern(name: str) -> re.Pattern[str]:

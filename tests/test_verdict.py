@@ -36,7 +36,8 @@ def _seed(pref, setting, speed, survived=1.0):
 
 def test_go2_block_marks_each_claim_and_prefers_the_whole_table(tmp_path):
     results = tmp_path / "results"
-    readme = "# x\n<!-- verdict:go2 -->\nold text\n<!-- /verdict:go2 -->\ntail\n"
+    readme = ("# x\n<!-- verdict:replication -->\n<!-- /verdict:replication -->\n"
+              "<!-- verdict:go2 -->\nold text\n<!-- /verdict:go2 -->\ntail\n")
     # nothing run yet
     assert "no finished run yet" in verdict.render(readme, str(results))
     seeds = [_seed("High speed", "PBMORL", 3.2, 0.8),
@@ -56,14 +57,43 @@ def test_go2_block_marks_each_claim_and_prefers_the_whole_table(tmp_path):
     assert verdict.render(text, str(results)) == text  # idempotent
 
 
+def _sign(task, peer, ours, paper, p):
+    return {"task": task, "preferred_objective": "f1", "metric": "eps_star",
+            "reference": "PBMORL", "peer": peer, "ours_advantage": 0.0, "paper_advantage": 0.0,
+            "ours_outcome": ours, "paper_outcome": paper, "agrees_with_paper": ours == paper,
+            "p_value": p, "seeds_reference": 5, "seeds_peer": 5}
+
+
+def test_replication_block_counts_each_peer_and_names_what_is_missing(tmp_path):
+    results = tmp_path / "results"
+    lines = verdict.replication_block(str(results))
+    assert len(lines) == 1 and lines[0].count("python -m reproduce.table") == 4
+    (results / "small").mkdir(parents=True)
+    pd.DataFrame([_sign("MO-Ant-v2", "MOMPO", "win", "win", 0.008),
+                  _sign("MO-Hopper-v2", "MOMPO", "loss", "win", 0.2),
+                  _sign("MO-Swimmer-v2", "MOMPO", "level", "level", 1.0),
+                  _sign("MO-Ant-v2", "MORAL", "loss", "win", 0.03)]).to_csv(
+        results / "small" / "table6_signs.csv", index=False)
+    text = "\n".join(verdict.replication_block(str(results)))
+    assert "[Table 6](results/small/table6.md)" in text and "at least 5 seed(s)" in text
+    # counted by hand from the four rows above
+    assert ("vs MOMPO, ε*: PBMORL wins 1, loses 1, level 1 of 3 rows (the paper: wins 2, "
+            "loses 0, level 1 of 3); the outcome agrees with the paper's in 2 of 3 rows; "
+            "p < 0.05 in 1 of the win/loss rows") in text
+    assert "vs MORAL, ε*: PBMORL wins 0, loses 1, level 0 of 1 rows" in text
+    assert "p < 0.05 in 1 of the win/loss rows" in text.split("vs MORAL")[1]
+    assert text.count("python -m reproduce.table") == 3  # table6 at small is no longer missing
+
+
 def test_missing_markers_and_check_mode(tmp_path, capsys):
-    with pytest.raises(ValueError, match="verdict:go2"):
+    with pytest.raises(ValueError, match="verdict:replication"):
         verdict.render("# no markers\n", str(tmp_path))
     readme = tmp_path / "README.md"
-    readme.write_text("<!-- verdict:go2 -->\nstale\n<!-- /verdict:go2 -->\n")
+    readme.write_text("<!-- verdict:replication -->\n<!-- /verdict:replication -->\n"
+                      "<!-- verdict:go2 -->\nstale\n<!-- /verdict:go2 -->\n")
     args = ["--readme", str(readme), "--results", str(tmp_path / "results")]
     assert verdict.main([*args, "--check"]) == 1 and "stale" in readme.read_text()
     assert verdict.main(args) == 0 and "stale" not in readme.read_text()
     assert verdict.main([*args, "--check"]) == 0
     readme.write_text("nothing\n")
-    assert verdict.main(args) == 2 and "no '<!-- verdict:go2 -->'" in capsys.readouterr().err
+    assert verdict.main(args) == 2 and "no '<!-- verdict:" in capsys.readouterr().err
