@@ -28,12 +28,18 @@ network and 5.8k for 256 → 128; 5 test runs per evaluation; scalarised PPO eva
 iterations, about 2.5×10^5 env steps).
 
 ``go2-4m`` (issue 23) is ``go2-walk``'s setup at 4×10^6 env steps per policy: the budget of
-Table 1 and Figs. 2 and 9 on this machine. The learning-curve check first holds at 3.4×10^6 steps
-(1.34 m/s, every episode surviving) and its evaluations from there to 4.7×10^6 are at 1.34–1.47 m/s
-(``results/go2-walk/go2_walk.csv``). The bound is time: a session's checkpoints do not outlive it
-here (the work tree is laid anew), so every run must finish inside one 3-hour session. Measured by
-``--plan`` on one idle core, PGMORL (6 policies, the slowest run) needs about 2.2 h at 4×10^6,
-2.8 h at 5×10^6 and (the same rates) 11 h at 2×10^7; a PBMORL run 1.7, 2.1 and 8.4 h.
+Table 1 and Figs. 2 and 9 on this machine. On the machine that made the learning-curve check
+(2026-12-17) its [0.9, 0.1] run first walked at 3.4×10^6 steps (1.34 m/s, every episode
+surviving) and stayed at 1.34–1.47 m/s up to 4.7×10^6 (``results/go2-walk/go2_walk.csv``). The
+same run (same config and seed) on the machine of 2026-12-19 already differs at its first
+evaluation (2.5×10^5 steps) and still stands at 3.9×10^6 (0.008 m/s): the trajectory depends on
+the machine's floating point, not on the budget (a rerun there of the first 2.5×10^5 and
+4.9×10^5 steps gives that record's evaluations exactly), so walking by 4×10^6 is one seed's
+outcome on one machine, not a property of the setup. The bound is time: a session's checkpoints
+do not outlive it here (the work tree is laid anew), so every run must finish inside one 3-hour
+session. ``--plan`` on one idle core estimates PGMORL (6 policies, the slowest run) at 2.6 h and
+a PBMORL run at 1.9 h; PBMORL runs took 2.5 h each two at a time, so a PBMORL run fits a
+session only when it starts with it.
 
 Everything else (seeding share, subtask counts, algorithm hyperparameters) is the algorithms'
 defaults. Evaluation steps are counted separately and not charged.
