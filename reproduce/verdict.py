@@ -85,7 +85,7 @@ def go2_block(results: str) -> list[str]:
     folder, partial = found
     seeds = pd.read_csv(os.path.join(folder, "table1_seeds.csv"))
     rel = os.path.relpath(os.path.join(folder, "table1.md"), os.path.dirname(results) or ".")
-    rows = seeds.groupby(["preference", "setting"]).ngroups
+    rows = seeds.groupby(["preference", "setting"], dropna=False).ngroups  # PPO: no preference
     what = (f"{rows} of its {GO2_ROWS} rows so far (partial)" if partial
             else f"all {GO2_ROWS} rows")
     steps = get_budget(GO2_BUDGET).steps("Go2-v0")

@@ -41,10 +41,11 @@ def test_go2_block_marks_each_claim_and_prefers_the_whole_table(tmp_path):
     # nothing run yet
     assert "no finished run yet" in verdict.render(readme, str(results))
     seeds = [_seed("High speed", "PBMORL", 3.2, 0.8),
-             _seed("—", "Scalarized PPO basic reward [0.9, 0.1]", 2.0)]
+             _seed(None, "Scalarized PPO basic reward [0.9, 0.1]", 2.0),  # written as ""
+             _seed(None, "Scalarized PPO basic reward [0.1, 0.9]", 0.0)]
     _write_go2(results / "go2-4m" / "partial", None, seeds)  # no claim checkable: no CSV
     text = verdict.render(readme, str(results))
-    assert "2 of its 13 rows so far (partial)" in text and "no claim of the paper" in text
+    assert "3 of its 13 rows so far (partial)" in text and "no claim of the paper" in text
     assert "fastest 3.200 m/s (paper: 5.5442)" in text and "survived share" in text
     assert "old text" not in text and text.endswith("<!-- /verdict:go2 -->\ntail\n")
     claims = [{"claim": "A", "ours": "1 of 2", "paper": "9 of 10", "holds": "no"},
