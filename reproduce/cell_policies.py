@@ -26,7 +26,7 @@ import pandas as pd
 from pbmorl.core.atomic import atomic_write
 from reproduce.policy_files import load_policies, policies_path
 
-__all__ = ["CELL_FORMAT", "write_cell_policies", "cell_file_name"]
+__all__ = ["CELL_FORMAT", "write_cell_policies", "write_policy_file", "cell_file_name"]
 
 CELL_FORMAT = "pbmorl-cell-policy-v1"
 
@@ -71,10 +71,23 @@ def _record_checksum(record: str) -> str | None:
 def _write_cell(ctx, spec, task: str, pref: str, label: str, best: pd.Series,
                 path: str) -> str | None:
     """Write one cell's file; None when written (or kept, still valid), else why not."""
+    cell = {"table": ctx.exp.name, "task": task, "preference": pref, "column": label,
+            "algorithm": spec.algorithm, "seed": int(best.seed), "eps_star": float(best.value),
+            "budget": ctx.budget.name, "protocol": ctx.budget.protocol}
+    return write_policy_file(spec.record_path(ctx.runs), ctx.results.get(spec), path, cell, pref)
+
+
+def write_policy_file(record: str, result, path: str, cell: dict, preference: str | None
+                      ) -> str | None:
+    """Copy one EP member of ``record``'s run (``result``, None when unfinished) from its
+    policies file into the cell file ``path``, with ``cell`` (table, task, preference, column,
+    algorithm, seed, ``eps_star`` or None, budget, protocol) plus the member's index, the
+    record's path, checksum and the run's config. The member is the one
+    :func:`reproduce.watch.choose_member` picks for ``preference`` (None: the run's own choice).
+    Returns None when written, or kept (an existing file of the same record checksum whose run
+    has no policies file, as in a fresh clone), else why not (a stale file is then removed)."""
     from reproduce.watch import WatchError, choose_member
 
-    result = ctx.results.get(spec)
-    record = spec.record_path(ctx.runs)
     ppath = policies_path(record)
     checksum = _record_checksum(record) if os.path.exists(record) else None
     if result is None or not os.path.exists(ppath):
@@ -87,18 +100,18 @@ def _write_cell(ctx, spec, task: str, pref: str, label: str, best: pd.Series,
         return f"no policies file beside {record}"
     index = load_policies(ppath, members=[])
     try:
-        i, _ = choose_member(result, list(index.available), None, pref)
+        i, _ = choose_member(result, list(index.available), None, preference)
     except WatchError as err:
         return str(err)
     arrays = load_policies(ppath, members=[i]).members[i]
-    cell = {"format": CELL_FORMAT, "table": ctx.exp.name, "task": task, "preference": pref,
-            "column": label, "algorithm": spec.algorithm, "seed": int(best.seed),
-            "eps_star": float(best.value), "ep_index": i, "record": record,
-            "record_checksum": checksum, "config": result.config,
-            "budget": ctx.budget.name, "protocol": ctx.budget.protocol}
+    tail = {k: cell[k] for k in ("budget", "protocol")}  # the key order of earlier files
+    cell = {"format": CELL_FORMAT, **{k: v for k, v in cell.items() if k not in tail},
+            "ep_index": i, "record": record, "record_checksum": checksum,
+            "config": result.config, **tail}
     out = {"cell": np.array(json.dumps(cell))}
     for key, value in arrays.items():
         v = np.asarray(value)
         out[key] = v.astype(np.float32) if v.dtype == np.float64 and key != "objectives" else v
+    os.makedirs(os.path.dirname(path) or ".", exist_ok=True)
     atomic_write(path, lambda fh: np.savez_compressed(fh, **out), binary=True)
     return None

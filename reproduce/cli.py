@@ -200,19 +200,21 @@ def _partial_what(only: Sequence[str] | None, seeds: Sequence[int], budget: Budg
 
 
 def retire_partial(out: str, name: str) -> list[str]:
-    """Delete ``<out>/partial/<name>.*`` and ``<name>_*.*``, the outputs of an earlier
-    ``--no-run`` over a grid that has now been written complete to ``out``; returns the
-    paths removed (``table1`` does not match ``table10``)."""
+    """Delete ``<out>/partial/<name>.*`` and ``<name>_*.*`` (with its cell policies and GIFs),
+    the outputs of an earlier ``--no-run`` over a grid that has now been written complete to
+    ``out``; returns the paths removed (``table1`` does not match ``table10``)."""
     part = os.path.join(out, "partial")
     paths = sorted(glob.glob(os.path.join(glob.escape(part), f"{glob.escape(name)}.*"))
                    + glob.glob(os.path.join(glob.escape(part), f"{glob.escape(name)}_*.*")))
     cells = os.path.join(part, "policies", name)
     if os.path.isdir(cells):  # the partial table's cell policies (reproduce.cell_policies)
         paths += sorted(glob.glob(os.path.join(glob.escape(cells), "*.npz")))
+    videos = os.path.join(part, "videos")  # a Go2 table's GIFs (reproduce.go2_outputs)
+    paths += sorted(glob.glob(os.path.join(glob.escape(videos), f"{glob.escape(name)}_*.gif")))
     for p in paths:
         os.remove(p)
         print(f"removed the superseded partial output {p}")
-    for folder in (cells, os.path.join(part, "policies")):
+    for folder in (cells, os.path.join(part, "policies"), videos):
         if os.path.isdir(folder) and not os.listdir(folder):
             os.rmdir(folder)
     if paths and os.path.isdir(part) and not os.listdir(part):

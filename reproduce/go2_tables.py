@@ -12,7 +12,8 @@ distance / total time and the mean over all steps of ‖τ‖₂, over the evalu
 go2.md §7). Written under ``results/<budget>/``: ``<name>.csv`` (tidy: one row per table row and
 metric, mean, std, seeds, the paper's value), ``<name>_seeds.csv`` (every run's chosen policy),
 ``<name>_claims.csv`` (Tables 1 and 5: the paper's claims, ours beside the paper's, and whether
-each holds), ``.md`` and ``.tex``.
+each holds), ``.md`` and ``.tex``; the chosen policy of every run under ``policies/<name>/`` and,
+with ``--videos``, a GIF of each PBMORL run's under ``videos/`` (:mod:`reproduce.go2_outputs`).
 """
 
 from __future__ import annotations
@@ -354,38 +355,24 @@ def write_go2_table(ctx: Go2Context) -> pd.DataFrame:
     return table
 
 
-def write_videos(ctx: Go2Context, steps: int) -> list[str]:
-    """A GIF of the chosen policy of each finished PBMORL run (``reproduce.watch`` on its
-    record: the first ``steps`` steps of the evaluation protocol's first test episode), written
-    to ``<out>/videos/<table>_<preference>_s<seed>.gif``; returns the paths written.
-
-    Raises:
-        RuntimeError: watch failed on a record (its message is printed above)."""
-    from reproduce.store import RecordStore
-    from reproduce.watch import main as watch_main
-
-    store, out = RecordStore(ctx.runs), os.path.join(ctx.out, "videos")
-    os.makedirs(out, exist_ok=True)
-    written = []
-    for row, seed in sorted(ctx.results, key=lambda c: (c[0].label, c[0].preference, c[1])):
-        if row.algorithm != "PBMORL":
-            continue
-        path = os.path.join(out, f"{ctx.exp.name}_{row.preference}_s{seed}.gif")
-        record = store.path(ctx.exp.spec(row, seed, ctx.budget))
-        if watch_main([record, "--out", path, "--steps", str(steps)]) != 0:
-            raise RuntimeError(f"{ctx.exp.name}: no video of {record}")
-        written.append(path)
-    return written
+def _report(name: str, what: str, folder: str, done: list[str], skipped: list[str]) -> None:
+    print(f"{name}: {len(done)} {what} under {folder}/", flush=True)
+    for why in skipped:
+        print(f"{name}: skipped {why}", flush=True)
 
 
 def go2_table_main(exp: Go2Experiment, argv: Sequence[str] | None = None) -> int:
     """The ``main`` of a Go2 table module (with ``--videos``, a GIF per PBMORL run)."""
+    from reproduce.go2_outputs import write_go2_policies, write_videos
+
     ctx = run_go2(exp, argv)
     if not (ctx.skipped or ctx.planned):
         write_go2_table(ctx)
+        _report(exp.name, "chosen policies", os.path.join(ctx.out, "policies", exp.name),
+                *write_go2_policies(ctx))
         if ctx.videos is not None:
-            print(f"{exp.name}: {len(write_videos(ctx, ctx.videos))} video(s) under "
-                  f"{os.path.join(ctx.out, 'videos')}/", flush=True)
+            _report(exp.name, "video(s)", os.path.join(ctx.out, "videos"),
+                    *write_videos(ctx, ctx.videos))
     return 0
 
 

@@ -309,7 +309,8 @@ def _from_cell(args: argparse.Namespace) -> tuple[Any, Mapping[str, Any], int, s
                              extra={"run_spec": {"preference": cell["preference"]}})
     print(f"cell: {cell['table']} {cell['task']} {cell['preference']} {cell['column']} "
           f"(budget {cell['budget']}, protocol {cell['protocol']}): seed {cell['seed']}, "
-          f"ε* = {cell['eps_star']:.6g}, EP member {cell['ep_index']} of {cell['record']}")
+          + ("" if cell.get("eps_star") is None else f"ε* = {cell['eps_star']:.6g}, ")
+          + f"EP member {cell['ep_index']} of {cell['record']}")
     return result, arrays, 0, f"the policy behind the cell, EP member {cell['ep_index']}"
 
 

@@ -153,6 +153,29 @@ def test_fig9_and_partial_table1_from_the_command_line(tmp_path):
     seeds = pd.read_csv(out / "partial" / "table1_seeds.csv")
     F = json.loads(seeds.objectives.iloc[0])
     assert len(F) == 2 and seeds.survived.iloc[0] <= 1.0
+    # the run's chosen policy is kept in a committed file: the objectives the row reports
+    kept = out / "partial" / "policies" / "table1" / "Go2-v0_high_PBMORL-s0.npz"
+    with np.load(kept, allow_pickle=False) as data:
+        cell = json.loads(str(data["cell"]))
+        assert np.allclose(data["objectives"], F) and cell["eps_star"] is None
+    record = json.loads(open(cell["record"]).read())
+    assert cell["record_checksum"] == record["checksum"] and cell["preference"] == "high"
+    # where the run's own policies file is gone (a fresh clone), the table keeps the file and
+    # the video is drawn from it
+    os.remove(cell["record"][:-len(".json")] + ".policies.npz")
+    again = subprocess.run([sys.executable, "-m", "reproduce.table1", *common, "--no-run",
+                            *videos], cwd=ROOT, env={**env, "MUJOCO_GL": "egl"}, check=True,
+                           capture_output=True, text=True, timeout=600)
+    assert "table1: 1 chosen policies" in again.stdout and kept.exists()
+    if egl:
+        assert "cell: table1 Go2-v0 high PBMORL" in again.stdout and gif.stat().st_size > 1_000
+    # with neither, the run is named as skipped and nothing fails
+    kept.unlink()
+    gone = subprocess.run([sys.executable, "-m", "reproduce.table1", *common, "--no-run",
+                           "--videos", "12"], cwd=ROOT, env={**env, "MUJOCO_GL": "egl"},
+                          check=True, capture_output=True, text=True, timeout=600)
+    assert "table1: 0 chosen policies" in gone.stdout and not kept.exists()
+    assert "table1: skipped high s0 (no policies file beside" in gone.stdout
 
 
 @pytest.mark.skipif(ctypes.util.find_library("EGL") is None, reason="no EGL library here")
