@@ -7,8 +7,10 @@ member that sets the cell's best ε* over its seeds, copied from that run's poli
 holding the member's parameters and normalisers (float arrays as float32: they run, they do not
 resume training), its objective vector and a JSON ``cell`` entry (table, task, preference,
 column, algorithm, seed, ε*, the record's path and checksum, the run's config). ``python -m
-reproduce.watch FILE.npz`` renders it. Cells whose run kept no policies (MOIA, PD-MORL, or a
-record made elsewhere without its policies file) are listed as skipped; a committed cell file
+reproduce.watch FILE.npz`` renders it. A run's own choice (the Go2's tables,
+:mod:`reproduce.go2_outputs`) is copied from the record itself where the policies file is gone.
+Cells whose run kept no policies (MOIA, PD-MORL, or a record made elsewhere without its policies
+file) are listed as skipped; a committed cell file
 whose record is unchanged (same record checksum) is kept when its run's policies file is absent,
 as in a fresh clone, so tabulating committed records never loses them.
 """
@@ -24,7 +26,7 @@ import numpy as np
 import pandas as pd
 
 from pbmorl.core.atomic import atomic_write
-from reproduce.policy_files import load_policies, policies_path
+from reproduce.policy_files import chosen_policy, load_policies, policies_path
 
 __all__ = ["CELL_FORMAT", "write_cell_policies", "write_policy_file", "cell_file_name"]
 
@@ -79,39 +81,54 @@ def _write_cell(ctx, spec, task: str, pref: str, label: str, best: pd.Series,
 
 def write_policy_file(record: str, result, path: str, cell: dict, preference: str | None
                       ) -> str | None:
-    """Copy one EP member of ``record``'s run (``result``, None when unfinished) from its
-    policies file into the cell file ``path``, with ``cell`` (table, task, preference, column,
-    algorithm, seed, ``eps_star`` or None, budget, protocol) plus the member's index, the
-    record's path, checksum and the run's config. The member is the one
-    :func:`reproduce.watch.choose_member` picks for ``preference`` (None: the run's own choice).
-    Returns None when written, or kept (an existing file of the same record checksum whose run
-    has no policies file, as in a fresh clone), else why not (a stale file is then removed)."""
-    from reproduce.watch import WatchError, choose_member
-
-    ppath = policies_path(record)
+    """Copy one EP member of ``record``'s run (``result``, None when unfinished) into the cell
+    file ``path``, with ``cell`` (table, task, preference, column, algorithm, seed, ``eps_star``
+    or None, budget, protocol) plus the member's index, the record's path, checksum and the
+    run's config. The member is the one :func:`reproduce.watch.choose_member` picks for
+    ``preference`` (None: the run's own choice), from the run's policies file; with
+    ``preference`` None and no policies file, the chosen policy the record keeps in itself
+    (:func:`reproduce.policy_files.chosen_policy`). Returns None when written, or kept (an
+    existing file of the same record checksum whose run has neither, as in a fresh clone), else
+    why not (a stale file is then removed)."""
     checksum = _record_checksum(record) if os.path.exists(record) else None
-    if result is None or not os.path.exists(ppath):
+    member = _member(record, result, preference)
+    if isinstance(member, str):
         if os.path.exists(path):
             with np.load(path, allow_pickle=False) as data:
                 kept = json.loads(str(data["cell"])).get("record_checksum")
             if checksum is not None and kept == checksum:
                 return None  # the committed file of an unchanged record
             os.remove(path)
-        return f"no policies file beside {record}"
-    index = load_policies(ppath, members=[])
-    try:
-        i, _ = choose_member(result, list(index.available), None, preference)
-    except WatchError as err:
-        return str(err)
-    arrays = load_policies(ppath, members=[i]).members[i]
+        return member
+    i, arrays = member
     tail = {k: cell[k] for k in ("budget", "protocol")}  # the key order of earlier files
     cell = {"format": CELL_FORMAT, **{k: v for k, v in cell.items() if k not in tail},
             "ep_index": i, "record": record, "record_checksum": checksum,
             "config": result.config, **tail}
-    out = {"cell": np.array(json.dumps(cell))}
+    out = {"cell": np.array(json.dumps(cell)), "objectives": np.asarray(
+        result.ep_objectives[i], dtype=np.float64)}
     for key, value in arrays.items():
         v = np.asarray(value)
         out[key] = v.astype(np.float32) if v.dtype == np.float64 and key != "objectives" else v
     os.makedirs(os.path.dirname(path) or ".", exist_ok=True)
     atomic_write(path, lambda fh: np.savez_compressed(fh, **out), binary=True)
     return None
+
+
+def _member(record: str, result, preference: str | None) -> tuple[int, dict] | str:
+    """(EP index, arrays) of the member :func:`write_policy_file` copies, or why there is none."""
+    from reproduce.watch import WatchError, choose_member
+
+    ppath = policies_path(record)
+    if result is not None and not os.path.exists(ppath):
+        kept = chosen_policy(result) if preference is None else None
+        if kept is not None:
+            return kept
+    if result is None or not os.path.exists(ppath):
+        return f"no policies file beside {record}"
+    index = load_policies(ppath, members=[])
+    try:
+        i, _ = choose_member(result, list(index.available), None, preference)
+    except WatchError as err:
+        return str(err)
+    return i, load_policies(ppath, members=[i]).members[i]

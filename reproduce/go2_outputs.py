@@ -2,15 +2,17 @@
 
 Every finished run of a Go2 table (PBMORL under a DM profile, a scalarised-PPO weight) has one
 chosen policy, the one its row reports (``extra["chosen"]``). :func:`write_go2_policies` copies
-it from the run's policies file (git-ignored, lost with the machine) into a small committed file
-in the format of :mod:`reproduce.cell_policies`,
+it (from the run's policies file, git-ignored and lost with the machine, else from the copy the
+record keeps in ``extra["chosen"]``) into a small committed file in the format of
+:mod:`reproduce.cell_policies`,
 
     <out>/policies/<table>/<task>_<preference>_<row label>-s<seed>.npz
 
 so that ``python -m reproduce.watch FILE.npz`` renders it from a fresh clone.
-:func:`write_videos` renders a GIF of each PBMORL run's chosen policy: from the run's policies
-file where it exists (the float64 parameters the record was evaluated with), else from the
-committed file (float32 parameters), else the run is listed as skipped, with the reason.
+:func:`write_videos` renders a GIF of each PBMORL run's chosen policy: from the record (its
+policies file, else its own copy of the chosen policy: the float64 parameters it was evaluated
+with), else from the committed file (float32 parameters), else the run is listed as skipped,
+with the reason.
 """
 
 from __future__ import annotations
@@ -19,7 +21,7 @@ import glob
 import os
 
 from reproduce.cell_policies import cell_file_name, write_policy_file
-from reproduce.policy_files import policies_path
+from reproduce.policy_files import chosen_policy, policies_path
 
 __all__ = ["write_go2_policies", "write_videos", "go2_policy_path"]
 
@@ -72,8 +74,9 @@ def write_videos(ctx, steps: int) -> tuple[list[str], list[str]]:
         if row.algorithm != "PBMORL":
             continue
         record = ctx.exp.spec(row, seed, ctx.budget).record_path(ctx.runs)
-        source = record if os.path.exists(policies_path(record)) else go2_policy_path(ctx, row,
-                                                                                      seed)
+        in_record = os.path.exists(policies_path(record)) or (
+            chosen_policy(ctx.results[(row, seed)]) is not None)
+        source = record if in_record else go2_policy_path(ctx, row, seed)
         if not os.path.exists(source):
             skipped.append(f"{row.preference} s{seed} (no policies file beside {record} and no "
                            "committed policy: the run was made where its files are gone)")

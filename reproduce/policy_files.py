@@ -1,6 +1,10 @@
 """EP policies beside a run record: ``X.policies.npz`` next to ``X.json``, one MOPPO snapshot per
 EP member (``ep<i>/...``) with the record's checksum, written atomically, read without pickle
-(:class:`reproduce.store.RecordStore` writes it; ``python -m reproduce.watch`` reads it)."""
+(:class:`reproduce.store.RecordStore` writes it; ``python -m reproduce.watch`` reads it).
+
+A record can also keep one policy itself: the one its decision maker chose
+(``extra["chosen"]["policy"]``, :mod:`pbmorl.core.snapshots`: the Go2's tables), which
+:func:`chosen_policy` reads, so that policy survives where the policies file does not."""
 
 from __future__ import annotations
 
@@ -13,7 +17,7 @@ from pbmorl.core.atomic import atomic_write
 from pbmorl.core.interface import RunResult
 
 __all__ = ["POLICIES_FORMAT", "StoredPolicies", "policies_path", "write_policies",
-           "load_policies"]
+           "load_policies", "chosen_policy"]
 
 POLICIES_FORMAT = "pbmorl-policies-v1"
 
@@ -83,3 +87,21 @@ def load_policies(path: str | os.PathLike, members: list[int] | None = None) -> 
             if i is not None:
                 out[i][rest] = data[key]
         return StoredPolicies(path, str(data["record_checksum"]), tuple(present), out)
+
+
+def chosen_policy(result: RunResult) -> tuple[int, dict[str, np.ndarray]] | None:
+    """The chosen policy a record keeps in itself (``extra["chosen"]``: its EP index, the
+    first member whose objective vector equals the chosen one, and its acting arrays, float64,
+    :data:`pbmorl.core.snapshots.ACTING_KEYS`: no critic, return statistics or Adam state);
+    None when the record keeps none, or the chosen vector is not an EP member's."""
+    from pbmorl.core.snapshots import decode_policy
+
+    chosen = result.extra.get("chosen")
+    if not isinstance(chosen, dict) or not chosen.get("policy") or not chosen.get("objectives"):
+        return None
+    F = np.asarray(result.ep_objectives, dtype=float)
+    target = np.asarray(chosen["objectives"], dtype=float)
+    if F.ndim != 2 or F.shape[1] != target.size:
+        return None
+    hits = np.flatnonzero((F == target).all(axis=1))
+    return (int(hits[0]), decode_policy(chosen["policy"])) if hits.size else None

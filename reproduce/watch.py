@@ -4,7 +4,9 @@
                               [--seed S] [--steps N] [--reevaluate]
 
 Loads the record and its policies file (``<record>.policies.npz``, written beside the record
-by :meth:`reproduce.store.RecordStore.save` for runs made locally, :mod:`pbmorl.core.recording`),
+by :meth:`reproduce.store.RecordStore.save` for runs made locally, :mod:`pbmorl.core.recording`;
+without one, the chosen policy a Go2 record keeps in itself, :func:`reproduce.policy_files.
+chosen_policy`),
 rebuilds the policy (a one-slot :class:`~pbmorl.core.moppo.MOPPO` for the record's task and
 config, ``restore(0, arrays)``) and runs one episode of the task's single gymnasium env:
 observations normalised by the policy's own statistics, the deterministic action (the
@@ -159,7 +161,9 @@ def rebuild(result: Any, arrays: Mapping[str, Any]) -> Any:
     trainer = MOPPO(result.task_id, np.asarray(meta["weight"], dtype=float),
                     replace(cfg, torch_threads=1), seed=int(result.seed), env_options=options,
                     nthread=1, condition_dim=int(meta.get("condition_dim", 0)))
-    restore_policy(trainer, 0, arrays)
+    # a record's own chosen policy has only the acting arrays: the critic and return
+    # statistics, which a rollout does not use, are the fresh slot's
+    restore_policy(trainer, 0, {**trainer.slot_state(0), **arrays})
     return trainer
 
 
@@ -262,6 +266,7 @@ def parse(argv: Sequence[str] | None = None) -> argparse.Namespace:
 
 def _from_record(args: argparse.Namespace) -> tuple[Any, Mapping[str, Any], int, str]:
     """The record, the chosen member's arrays, its EP index and why it was chosen."""
+    from reproduce.policy_files import chosen_policy
     from reproduce.store import load_policies, policies_path
 
     result, checksum = _load(args.record)
@@ -269,6 +274,9 @@ def _from_record(args: argparse.Namespace) -> tuple[Any, Mapping[str, Any], int,
     print(f"record: {args.record} ({result.algorithm} on {result.task_id}, seed {result.seed}, "
           f"preference {pref}; EP of {len(result.ep_objectives)})")
     ppath = policies_path(args.record)
+    kept = chosen_policy(result) if not os.path.exists(ppath) else None
+    if kept is not None and args.preference is None and args.policy in (None, kept[0]):
+        return result, kept[1], kept[0], "the policy the run chose, kept in its record"
     if not os.path.exists(ppath):
         if result.algorithm in KEEPS_NO_POLICIES:
             raise WatchError(f"{result.algorithm} keeps no policies to watch: "

@@ -160,22 +160,22 @@ def test_fig9_and_partial_table1_from_the_command_line(tmp_path):
         assert np.allclose(data["objectives"], F) and cell["eps_star"] is None
     record = json.loads(open(cell["record"]).read())
     assert cell["record_checksum"] == record["checksum"] and cell["preference"] == "high"
-    # where the run's own policies file is gone (a fresh clone), the table keeps the file and
-    # the video is drawn from it
+    with np.load(kept, allow_pickle=False) as data:
+        from_file = {k: data[k] for k in data.files if k.startswith(("policy/a_", "obs_rms/"))}
+    # where the run's own policies file is gone (a fresh clone), the record's own copy of the
+    # chosen policy gives the same file, and the video
     os.remove(cell["record"][:-len(".json")] + ".policies.npz")
+    kept.unlink()
     again = subprocess.run([sys.executable, "-m", "reproduce.table1", *common, "--no-run",
                             *videos], cwd=ROOT, env={**env, "MUJOCO_GL": "egl"}, check=True,
                            capture_output=True, text=True, timeout=600)
-    assert "table1: 1 chosen policies" in again.stdout and kept.exists()
+    assert "table1: 1 chosen policies" in again.stdout
+    with np.load(kept, allow_pickle=False) as data:
+        assert all(np.array_equal(data[k], v) for k, v in from_file.items()) and from_file
+        assert json.loads(str(data["cell"]))["ep_index"] == cell["ep_index"]
     if egl:
-        assert "cell: table1 Go2-v0 high PBMORL" in again.stdout and gif.stat().st_size > 1_000
-    # with neither, the run is named as skipped and nothing fails
-    kept.unlink()
-    gone = subprocess.run([sys.executable, "-m", "reproduce.table1", *common, "--no-run",
-                           "--videos", "12"], cwd=ROOT, env={**env, "MUJOCO_GL": "egl"},
-                          check=True, capture_output=True, text=True, timeout=600)
-    assert "table1: 0 chosen policies" in gone.stdout and not kept.exists()
-    assert "table1: skipped high s0 (no policies file beside" in gone.stdout
+        assert "the policy the run chose, kept in its record" in again.stdout
+        assert gif.stat().st_size > 1_000
 
 
 @pytest.mark.skipif(ctypes.util.find_library("EGL") is None, reason="no EGL library here")
