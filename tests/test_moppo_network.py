@@ -170,3 +170,20 @@ def test_a_non_finite_loss_leaves_the_adaptive_rates_as_they_were(monkeypatch):
     with pytest.raises(MOPPODivergedError):
         tr.train_iteration()
     np.testing.assert_array_equal(tr.optimizer.lr.numpy(), [1e-3, 1e-3])  # not ×1.5
+
+
+@pytest.mark.parametrize("activation", ["tanh", "elu"])
+def test_a_snapshots_rollout_action_is_its_networks_mean(activation):
+    """pbmorl.interactive.render.policy_action (videos, Fig. 2B snapshots) runs the snapshot's
+    own network: an ELU actor must not be read as PGMORL's tanh one."""
+    from pbmorl.interactive.render import policy_action
+
+    tr = _trainer(hidden=(16, 8), activation=activation)
+    tr.train_iteration()
+    snap = tr.snapshot(1)
+    obs = np.random.default_rng(2).normal(size=tr.obs_dim) * 2
+    z = np.clip((obs - snap["obs_rms/mean"]) / np.sqrt(snap["obs_rms/var"] + 1e-8), -10, 10)
+    act = np.tanh if activation == "tanh" else (lambda v: np.where(v > 0, v, np.exp(v) - 1))
+    layers = [(snap[f"policy/a_w{i}"], snap[f"policy/a_b{i}"][0]) for i in (1, 2, 3)]
+    np.testing.assert_allclose(policy_action(snap, obs, 10.0, 1e-8),
+                               _reference_mlp(z, layers, act), rtol=1e-6, atol=1e-7)

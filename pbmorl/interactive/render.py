@@ -28,12 +28,22 @@ __all__ = ["render_rollout", "policy_action"]
 
 def policy_action(snapshot: Any, obs: np.ndarray, obs_clip: float, norm_eps: float
                   ) -> np.ndarray:
-    """The deterministic action of a snapshot's policy for one raw observation (obs_dim,)."""
+    """The deterministic action (act_dim,) of a snapshot's policy for one raw observation
+    (obs_dim,): the actor's mean under the snapshot's own network, its hidden nonlinearity
+    the metadata's ``activation`` (tanh where absent: PGMORL's network, as ``MOPPO.restore``
+    reads it) over every ``policy/a_w<i>`` layer it holds."""
+    from pbmorl.core.moppo.policy import ACTIVATIONS
+
+    meta = json.loads(str(snapshot["meta"]))
+    act = ACTIVATIONS[meta.get("activation", "tanh")]
+    last = 1
+    while f"policy/a_w{last + 1}" in snapshot:
+        last += 1
     z = (obs - snapshot["obs_rms/mean"]) / np.sqrt(snapshot["obs_rms/var"] + norm_eps)
     x = np.clip(z, -obs_clip, obs_clip)
-    for layer in (1, 2):
-        x = np.tanh(x @ snapshot[f"policy/a_w{layer}"] + snapshot[f"policy/a_b{layer}"][0])
-    return x @ snapshot["policy/a_w3"] + snapshot["policy/a_b3"][0]
+    for layer in range(1, last):
+        x = act(x @ snapshot[f"policy/a_w{layer}"] + snapshot[f"policy/a_b{layer}"][0])
+    return x @ snapshot[f"policy/a_w{last}"] + snapshot[f"policy/a_b{last}"][0]
 
 
 def render_rollout(task_id: str, snapshot: Any, path: str | os.PathLike, obs_clip: float = 10.0,

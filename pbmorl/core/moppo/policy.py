@@ -25,7 +25,7 @@ from typing import Any
 import numpy as np
 import torch
 
-__all__ = ["PolicyPopulation", "Conditioned", "PARAM_NAMES", "param_names"]
+__all__ = ["PolicyPopulation", "Conditioned", "PARAM_NAMES", "param_names", "ACTIVATIONS"]
 
 
 def param_names(n_hidden: int = 2) -> tuple[str, ...]:
@@ -44,7 +44,7 @@ def _elu(x: np.ndarray) -> np.ndarray:
     return np.where(x > 0, x, np.expm1(np.minimum(x, 0)))
 
 
-_ACTIVATIONS = {"tanh": np.tanh, "elu": _elu}
+ACTIVATIONS = {"tanh": np.tanh, "elu": _elu}  # MOPPOConfig.activation → numpy nonlinearity
 # a group of slots' layers (:meth:`PolicyPopulation.layers`): name → (k, ...) view, and under
 # "log_std" the slots' slice (that layer is sliced at each use)
 Layers = dict[str, Any]
@@ -76,8 +76,8 @@ class PolicyPopulation(torch.nn.Module):
         super().__init__()
         self.K, self.obs_dim, self.act_dim, self.m, self.hidden = K, obs_dim, act_dim, m, hidden
         self.widths = (hidden, hidden) if isinstance(hidden, int) else tuple(hidden)
-        if activation not in _ACTIVATIONS:
-            raise ValueError(f"activation must be one of {sorted(_ACTIVATIONS)}, "
+        if activation not in ACTIVATIONS:
+            raise ValueError(f"activation must be one of {sorted(ACTIVATIONS)}, "
                              f"got {activation!r}")
         self.activation = activation
         if init not in ("orthogonal", "torch"):
@@ -230,7 +230,7 @@ class PolicyPopulation(torch.nn.Module):
     # --- numpy forward passes (rollouts and evaluation) -------------------------------------
     def _mlp_np(self, prefix: str, x: np.ndarray) -> np.ndarray:
         v = self.numpy_view
-        act = _ACTIVATIONS[self.activation]
+        act = ACTIVATIONS[self.activation]
         last = self.n_layers
         for i in range(1, last):
             x = act(x @ v(f"{prefix}_w{i}") + v(f"{prefix}_b{i}"))
