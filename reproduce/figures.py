@@ -94,11 +94,13 @@ def _applies(column: Column, task: str) -> bool:
 
 
 def save(fig: plt.Figure, out: str, name: str) -> list[str]:
-    """Write ``<out>/<name>.png`` (150 dpi) and ``.pdf``; returns the paths."""
+    """Write ``<out>/<name>.png`` (150 dpi) and ``.pdf``; returns the paths. Neither file records
+    the time or the software version, so the same figure is the same bytes on every rerun."""
     os.makedirs(out, exist_ok=True)
     paths = [os.path.join(out, f"{name}.{ext}") for ext in ("png", "pdf")]
     for p in paths:
-        fig.savefig(p, dpi=150, metadata=None if p.endswith("pdf") else {"Software": None})
+        fig.savefig(p, dpi=150, metadata={"CreationDate": None} if p.endswith("pdf")
+                    else {"Software": None})
     plt.close(fig)
     for p in paths:
         print(f"wrote {p}")
