@@ -3,7 +3,9 @@
 The non-dominated policy set of PBMORL's high-speed run (Table 1's, seed 0) at ten moments of
 training (panels A–J, evenly spaced over its iterations): every policy evaluated so far in grey,
 the EP at that moment in colour. As the run's own EP, it starts with the policies seeding ends
-with (``extra["seeding_iterations"]``).
+with (``extra["seeding_iterations"]``). The EP drawn is the non-dominated set of every policy
+evaluated so far, before the authors' preference-based pruning (``extra["ep_pruned"]``), so its
+last panel can hold more policies than the record's final, pruned EP (go2-4m: 13 against 7).
 """
 
 from __future__ import annotations
