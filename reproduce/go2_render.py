@@ -14,7 +14,7 @@ from typing import Any
 import numpy as np
 
 from envs.go2 import Go2Env
-from pbmorl.interactive.render import policy_action
+from pbmorl.interactive.render import snapshot_actor
 
 __all__ = ["policy_frames", "NO_RENDERER"]
 
@@ -42,11 +42,12 @@ def policy_frames(policy: dict[str, Any], times_s: Sequence[float], seed: int = 
         return [], f"{NO_RENDERER} ({type(err).__name__}: {str(err)[:120]})"
     steps = sorted({int(round(t / env.dt)) for t in times_s})
     frames, note = [], ""
+    actor = snapshot_actor(policy, obs_clip, norm_eps)
     try:
         for t in range(max(steps) + 1):
             if t in steps:
                 frames.append(env.render())
-            obs, _, terminated, _, _ = env.step(policy_action(policy, obs, obs_clip, norm_eps))
+            obs, _, terminated, _, _ = env.step(actor(obs))
             if terminated:
                 note = f"fell at t = {(t + 1) * env.dt:.2f} s"
                 break

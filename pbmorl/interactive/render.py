@@ -15,6 +15,7 @@ from __future__ import annotations
 import json
 import os
 import warnings
+from collections.abc import Callable
 from typing import Any
 
 import numpy as np
@@ -23,27 +24,40 @@ from pbmorl.core.atomic import atomic_write
 
 os.environ.setdefault("MUJOCO_GL", "egl")
 
-__all__ = ["render_rollout", "policy_action"]
+__all__ = ["render_rollout", "policy_action", "snapshot_actor"]
+
+
+def snapshot_actor(snapshot: Any, obs_clip: float, norm_eps: float
+                   ) -> Callable[[np.ndarray], np.ndarray]:
+    """The deterministic policy of a snapshot as a function of one raw observation (obs_dim,)
+    to its action (act_dim,): the actor's mean under the snapshot's own network, its hidden
+    nonlinearity the metadata's ``activation`` (tanh where absent: PGMORL's network, as
+    ``MOPPO.restore`` reads it) over every ``policy/a_w<i>`` layer it holds. The arrays are read
+    once (an opened ``.npz`` decompresses on every access), not at every step."""
+    from pbmorl.core.moppo.policy import ACTIVATIONS
+
+    act = ACTIVATIONS[json.loads(str(snapshot["meta"])).get("activation", "tanh")]
+    n = 1
+    while f"policy/a_w{n + 1}" in snapshot:
+        n += 1
+    layers = [(np.asarray(snapshot[f"policy/a_w{i}"]), np.asarray(snapshot[f"policy/a_b{i}"])[0])
+              for i in range(1, n + 1)]
+    mean, std = np.asarray(snapshot["obs_rms/mean"]), np.sqrt(snapshot["obs_rms/var"] + norm_eps)
+
+    def actor(obs: np.ndarray) -> np.ndarray:
+        x = np.clip((obs - mean) / std, -obs_clip, obs_clip)
+        for w, b in layers[:-1]:
+            x = act(x @ w + b)
+        return x @ layers[-1][0] + layers[-1][1]
+
+    return actor
 
 
 def policy_action(snapshot: Any, obs: np.ndarray, obs_clip: float, norm_eps: float
                   ) -> np.ndarray:
     """The deterministic action (act_dim,) of a snapshot's policy for one raw observation
-    (obs_dim,): the actor's mean under the snapshot's own network, its hidden nonlinearity
-    the metadata's ``activation`` (tanh where absent: PGMORL's network, as ``MOPPO.restore``
-    reads it) over every ``policy/a_w<i>`` layer it holds."""
-    from pbmorl.core.moppo.policy import ACTIVATIONS
-
-    meta = json.loads(str(snapshot["meta"]))
-    act = ACTIVATIONS[meta.get("activation", "tanh")]
-    last = 1
-    while f"policy/a_w{last + 1}" in snapshot:
-        last += 1
-    z = (obs - snapshot["obs_rms/mean"]) / np.sqrt(snapshot["obs_rms/var"] + norm_eps)
-    x = np.clip(z, -obs_clip, obs_clip)
-    for layer in range(1, last):
-        x = act(x @ snapshot[f"policy/a_w{layer}"] + snapshot[f"policy/a_b{layer}"][0])
-    return x @ snapshot[f"policy/a_w{last}"] + snapshot[f"policy/a_b{last}"][0]
+    (obs_dim,), :func:`snapshot_actor` for one step (rollouts build the actor once)."""
+    return snapshot_actor(snapshot, obs_clip, norm_eps)(obs)
 
 
 def render_rollout(task_id: str, snapshot: Any, path: str | os.PathLike, obs_clip: float = 10.0,
@@ -79,13 +93,14 @@ def render_rollout(task_id: str, snapshot: Any, path: str | os.PathLike, obs_cli
             env = gym.make(task_id, render_mode="rgb_array", width=width, height=height)
         try:
             obs, _ = env.reset(seed=seed)
+            actor = snapshot_actor(snapshot, obs_clip, norm_eps)
             every = max(1, int(np.ceil(spec.horizon / max_frames)))
             frames, total, t = [], np.zeros(spec.n_obj), 0
             done = False
             while not done:
                 if t % every == 0:
                     frames.append(Image.fromarray(np.asarray(env.render())))
-                action = policy_action(snapshot, np.asarray(obs), obs_clip, norm_eps)
+                action = actor(np.asarray(obs))
                 obs, reward, terminated, truncated, _ = env.step(action)
                 total += reward
                 t += 1
