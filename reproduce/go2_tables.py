@@ -107,13 +107,16 @@ def _parse(exp: Go2Experiment, argv: Sequence[str] | None, budget: str = "small"
                                  "(reproduce.watch), to <out>/videos/")
     parser.add_argument("--rows", nargs="+", default=None, metavar="ALGORITHM[:PREFERENCE]",
                         help="run only these rows, by registry name and, optionally, "
-                             "preference (e.g. Scalarized-PPO, PBMORL:high); the outputs go "
-                             "under <out>/partial/")
+                             "preference (e.g. Scalarized-PPO, PBMORL:high), or by the row's "
+                             "label (e.g. 'Scalarized PPO basic reward [0.9, 0.1]'); the "
+                             "outputs go under <out>/partial/")
     args = parse_checked(parser, argv)
     bad = [p for p in args.rows or () if not _selected(exp.rows, [p])]
     if bad:
         known = sorted({f"{r.algorithm}:{r.preference}" for r in exp.rows})
-        parser.error(f"--rows: no row matches {', '.join(bad)}; rows: {', '.join(known)}")
+        labels = "; ".join(dict.fromkeys(r.label for r in exp.rows))
+        parser.error(f"--rows: no row matches {', '.join(bad)}; rows: {', '.join(known)}; "
+                     f"labels: {labels}")
     if getattr(args, "videos", None) is not None and args.videos < 1:
         parser.error(f"--videos must be >= 1 (steps), got {args.videos}")
     unknown = sorted(set(args.only or ()) - set(envs.TASKS))  # a typo must not skip silently
@@ -123,13 +126,15 @@ def _parse(exp: Go2Experiment, argv: Sequence[str] | None, budget: str = "small"
 
 
 def _selected(rows: Sequence[Go2Row], patterns: Sequence[str] | None) -> list[Go2Row]:
-    """The rows that ``--rows`` names (all of them without it): ``ALGORITHM`` or
-    ``ALGORITHM:PREFERENCE``."""
+    """The rows that ``--rows`` names (all of them without it): ``ALGORITHM``,
+    ``ALGORITHM:PREFERENCE`` or a row's label (which alone tells apart the scalarised-PPO rows:
+    they share the algorithm and the preference ``none``)."""
     if not patterns:
         return list(rows)
     wanted = [tuple(p.split(":", 1)) if ":" in p else (p, None) for p in patterns]
     return [r for r in rows
-            if any(r.algorithm == a and p in (None, r.preference) for a, p in wanted)]
+            if r.label in patterns
+            or any(r.algorithm == a and p in (None, r.preference) for a, p in wanted)]
 
 
 def run_go2(exp: Go2Experiment, argv: Sequence[str] | None, budget: str = "small"

@@ -227,11 +227,18 @@ def test_rows_selects_by_algorithm_and_preference(tmp_path, capsys):
     assert [(r.algorithm, r.preference) for r in high] == [("PBMORL", "high")]
     assert len(_selected(table1.rows, ["PBMORL:high", "Scalarized-PPO"])) == 11
     assert _selected(table1.rows, None) == list(table1.rows)
+    # the scalarised-PPO rows share algorithm and preference: only the label tells them apart
+    label = "Scalarized PPO complex reward [0.7, 0.3]"
+    one = _selected(table1.rows, [label])
+    assert len(one) == 1 and one[0].config["reward"] == "complex"
+    assert one[0].config["weights"] == [0.7, 0.3]
+    assert len(_selected(table1.rows, [label, "PBMORL"])) == 4
     common = ["--budget", "smoke", "--runs", str(tmp_path / "runs"), "--out", str(tmp_path),
               "--no-run", "--no-progress"]
     with pytest.raises(SystemExit) as stop:  # a typo names the rows there are
         go2_table_main(table1, [*common, "--rows", "PBMORL:fast"])
-    assert stop.value.code == 2 and "PBMORL:high" in capsys.readouterr().err
+    err = capsys.readouterr().err
+    assert stop.value.code == 2 and "PBMORL:high" in err and label in err
     assert go2_table_main(table1, [*common, "--rows", "PBMORL:high"]) == 0
     printed = capsys.readouterr().out
     assert "table1: 1 runs" in printed and "0 of 13 runs finished" in printed
