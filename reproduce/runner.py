@@ -51,6 +51,7 @@ from pbmorl.core.interface import RunResult, RunStoppedError
 from pbmorl.core.progress import progress_reported_to
 from reproduce import registry
 from reproduce.grid_progress import GridProgress, ProgressFile, progress_path
+from reproduce.machine import machine_info
 from reproduce.store import RECORD_ROOT, RecordStore, RunSpec
 
 __all__ = ["RECORD_ROOT", "RunSpec", "RunInterrupted", "GridError", "GridStopped", "RecordStore",
@@ -106,7 +107,8 @@ def execute(spec: RunSpec, threads: int = 1, checkpoint: str | None = None,
     seconds (default :data:`CHECKPOINT_EVERY_S`, or the :data:`CHECKPOINT_ENV` variable) and a
     run that finds one resumes from it (:mod:`pbmorl.core.checkpoint`).
 
-    Returns the result (status ``"ok"`` or ``"diverged"``) with the spec in ``extra``.
+    Returns the result (status ``"ok"`` or ``"diverged"``) with the spec and the machine
+    (:func:`reproduce.machine.machine_info`) in ``extra``.
 
     Raises:
         RunInterrupted: the run was interrupted (Ctrl-C, the DM stopped).
@@ -139,6 +141,7 @@ def execute(spec: RunSpec, threads: int = 1, checkpoint: str | None = None,
         torch.set_num_threads(before)
     result.extra["run_spec"] = spec.to_dict()
     result.extra["run_spec_hash"] = spec.spec_hash
+    result.extra["machine"] = machine_info()  # records differ across CPU kinds
     return result
 
 

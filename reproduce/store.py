@@ -5,7 +5,8 @@ env steps B, config, protocol) and stored at :meth:`RunSpec.record_path`,
 ``results/runs/<budget>/<algorithm>/<task>/<preference>_s<seed>_<config hash>.json`` (the
 ``paper`` protocol; ``<budget>-equal-compute`` for the other,
 :func:`reproduce.budgets.folder_name`): the :class:`~pbmorl.core.interface.RunResult` JSON with
-the spec itself in ``extra["run_spec"]`` and its hash in ``extra["run_spec_hash"]``.
+the spec itself in ``extra["run_spec"]``, its hash in ``extra["run_spec_hash"]`` and the machine
+it was made on in ``extra["machine"]`` (:mod:`reproduce.machine`; not part of its identity).
 
 - **Cache.** A valid record is a finished run and is not rerun. A record that does not parse, has
   another format, or whose identity or stored spec differs from the spec (e.g. the budget's env

@@ -26,32 +26,26 @@ from __future__ import annotations
 import json
 import math
 import os
-import platform
 import subprocess
 import sys
 from pathlib import Path
 
-import mujoco
-import numpy
 import pytest
-import scipy
-import torch
 
 from reproduce.budgets import get_budget
 from reproduce.experiments import get_experiment
 from reproduce.go2_experiments import get_go2_experiment
+from reproduce.machine import machine_info as machine
 from reproduce.runner import RunSpec, execute
 
 ROOT = Path(__file__).resolve().parents[1]
 DATA = Path(__file__).parent / "data" / "records_before"
 MACHINE = DATA / "MACHINE.json"  # the machine the fixtures were written on
 BASELINE = DATA / "BASELINE"  # the commit whose code wrote them
-_SIMD = ("sse4_2", "avx", "avx2", "fma", "avx512f", "avx512bw", "avx512vl", "avx512_vnni",
-         "avx512_bf16", "amx_tile")
 TASKS = ("MO-Swimmer-v2", "MMSD-v1")
 TABLES = ("table6", "table7", "table8", "table10", "table12")
-# keys whose values are timings, not behaviour
-_TIMING = {"wall_time_s", "seconds", "elapsed_s", "time_s"}
+# keys whose values are timings or where the run was made (reproduce.machine), not behaviour
+_TIMING = {"wall_time_s", "seconds", "elapsed_s", "time_s", "machine"}
 # config fields added after the fixtures were written, at the defaults that keep the behaviour
 # the fixtures recorded (MOPPOConfig's legged-robot options, issue 23): a record that has one
 # of them at this value is compared without it
@@ -105,23 +99,6 @@ def _record(spec: RunSpec) -> dict:
     record = _strip(json.loads(execute(spec, threads=1).to_json()))
     record["config"] = _without_added(record.get("config"))
     return record
-
-
-def machine() -> dict:
-    """What decides a record's last bits besides the code: CPU, kernels, library versions."""
-    info: dict[str, str] = {}
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            key, _, value = (part.strip() for part in line.partition(":"))
-            if key in ("vendor_id", "model name", "cpu family", "model", "flags"):
-                info.setdefault(key, value)
-    except OSError:
-        info["model name"] = platform.processor()
-    flags = set(info.pop("flags", "").split())
-    return {**info, "simd": [f for f in _SIMD if f in flags],
-            "torch_cpu": torch.backends.cpu.get_cpu_capability(), "torch": torch.__version__,
-            "numpy": numpy.__version__, "scipy": scipy.__version__,
-            "mujoco": mujoco.__version__, "python": platform.python_version()}
 
 
 def _baseline_records(folder: Path) -> Path:
