@@ -4,6 +4,7 @@ computations on synthetic records."""
 from __future__ import annotations
 
 import math
+import os
 
 import numpy as np
 import pandas as pd
@@ -11,13 +12,16 @@ import pytest
 from scipy.stats import mannwhitneyu
 
 from pbmorl.core.interface import Budget, RunResult
+from reproduce import paper as paper_tables
 from reproduce.budgets import BUDGETS, get_budget, setting_of
 from reproduce.experiments import EXPERIMENTS, get_experiment
 from reproduce.tables import score, sign_checks, summarise, to_latex, to_markdown
 
 
+@pytest.mark.skipif(not os.path.isdir(paper_tables.SOURCE),
+                    reason="the paper's tables (../shared/paper/tables) are absent")
 def test_budgets_paper_level_is_table4():
-    paper = pd.read_csv("../shared/paper/tables/table04.csv")
+    paper = pd.read_csv(os.path.join(paper_tables.SOURCE, "table04.csv"))
     steps = paper[paper.hyperparameter == "# of environment steps"].set_index("setting").value
     b = get_budget("paper")
     table4 = {k: b.env_steps[k] for k in ("mujoco2", "mujoco3", "mmsd")}
