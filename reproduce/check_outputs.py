@@ -1,11 +1,11 @@
 """Check that a table's outputs exist and are well formed (what CI runs after the smoke table):
 
-    python -m reproduce.check_outputs --out results/smoke table6 [table7 ...]
+    python -m reproduce.check_outputs --out results/smoke table6
 
-For each table: ``<name>.csv`` has the tidy columns, one row per (task, preferred objective,
-column, metric) of the experiment with at least one seed and a finite mean; ``_signs.csv`` and
-``_seeds.csv`` parse; ``.md`` and ``.tex`` are non-empty and name the command that made them.
-Exits 1 with the problems listed otherwise.
+(more tables: more names, e.g. ``table6 table7``). For each table: ``<name>.csv`` has the tidy
+columns, one row per (task, preferred objective, column, metric) of the experiment with at least
+one seed and a finite mean; ``_signs.csv`` and ``_seeds.csv`` parse; ``.md`` and ``.tex`` are
+non-empty and name the command that made them. Exits 1 with the problems listed otherwise.
 """
 
 from __future__ import annotations
@@ -20,8 +20,12 @@ import pandas as pd
 from reproduce import registry
 from reproduce.experiments import get_experiment
 
-__all__ = ["problems", "main"]
+__all__ = ["problems", "main", "ANOTHER_CPU"]
 
+ANOTHER_CPU = ("  expected where the two were trained on different CPUs: floating-point results "
+               "differ in their digits between machines (and tiny budgets amplify it); the smoke "
+               "budget checks the pipeline, not the numbers. Each record names its machine in "
+               "extra['machine'].")
 COLUMNS = ["task", "preferred_objective", "algorithm", "metric", "mean", "std", "seeds",
            "paper_mean", "paper_std"]
 
@@ -71,7 +75,8 @@ def main(argv: Sequence[str] | None = None) -> int:
                         help="the tasks the tables were restricted to")
     parser.add_argument("--compare", default=None, metavar="DIR",
                         help="also report how far the means are from DIR's (e.g. the committed "
-                             "results/smoke); informational, never a failure")
+                             "results/smoke); informational, never a failure: outputs trained "
+                             "on another CPU differ in their digits")
     args = parser.parse_args(argv)
     found = [p for name in args.names for p in problems(name, args.out, args.only)]
     if args.compare and not found:
@@ -85,8 +90,11 @@ def main(argv: Sequence[str] | None = None) -> int:
             b = pd.read_csv(ref_path).set_index(keys)["mean"]
             common = a.index.intersection(b.index)
             diff = (a[common] - b[common]).abs()
-            print(f"{name}: {int((diff > 1e-9).sum())} of {len(common)} means differ from "
-                  f"{ref_path} (max |Δ| {diff.max():.3g})")
+            n_diff = int((diff > 1e-9).sum())
+            print(f"{name}: {n_diff} of {len(common)} means differ from {ref_path} (max |Δ| "
+                  f"{diff.max():.3g})")
+            if n_diff:
+                print(ANOTHER_CPU)
     for p in found:
         print(f"problem: {p}")
     if not found:
