@@ -64,7 +64,7 @@ from pbmorl.preference.gp import EvidenceSelectedGP, PreferenceGP
 from pbmorl.stored import StoredPopulation
 from pbmorl.translate import translate
 
-__all__ = ["PBMORL", "PBMORLConfig", "query_schedule"]
+__all__ = ["PBMORL", "PBMORLConfig", "query_schedule", "check_budget"]
 
 
 @dataclass(frozen=True)
@@ -200,6 +200,22 @@ class _Plan:
         round_iters = [cfg.iterations_per_round] * rounds
         round_iters[-1] += iterations - seeding - rounds * cfg.iterations_per_round
         return cls(weights, moppo_cfg, iterations, seeding, round_iters, schedule)
+
+
+def check_budget(task_id: str, budget: Budget, config: PBMORLConfig | dict | None = None
+                 ) -> dict[str, Any]:
+    """How a run would spend ``budget`` on ``task_id``, worked out without training: MOPPO
+    iterations in all, seeding iterations, rounds and the queries of each round.
+
+    Raises:
+        ValueError: the config is invalid, or the budget leaves no round after seeding or
+            more queries in a round than the round has policies (as :meth:`PBMORL.run` would).
+    """
+    cfg = PBMORLConfig.coerce(config)
+    cfg.validate()
+    plan = _Plan.of(task_id, budget, cfg)
+    return {"iterations": plan.iterations, "seeding": plan.seeding,
+            "rounds": len(plan.round_iters), "query_schedule": plan.schedule.tolist()}
 
 
 @dataclass(eq=False)

@@ -1,16 +1,23 @@
-"""``python -m pbmorl.interactive``: PBMORL with a person answering on a local web page.
+r"""``python -m pbmorl.interactive``: PBMORL with a person answering on a local web page.
 
-    python -m pbmorl.interactive --task MO-Swimmer-v2 --budget 200000 --session my-session
+    python -m pbmorl.interactive --task MO-Swimmer-v2 --budget 30000 --queries 4 \
+        --config '{"iterations_per_round": 2, "moppo": {"num_steps": 128, "update_epochs": 2}}' \
+        --session my-session
 
-prints the page's URL (127.0.0.1 only, with the session token) and trains; at each consultation
-the page shows both candidates (rollout videos, objective vectors, the EP with both highlighted),
-queries used out of the budget, env steps and the preference model's top policies. Rerunning the
-same command (options may be omitted; a given option must match the session) resumes at the
-same question by deterministic replay (see :mod:`pbmorl.interactive.session`; replay costs the
-training time up to that question). When the run ends the page lists the preferred policies with
-their videos and policy files; the server keeps serving until "Close session" or Ctrl-C
-(``--exit-when-done`` exits at once). ``--console`` answers at the terminal instead (the console
-decision maker, with the same session log), for machines without a browser.
+(a short session to try the page: 4 questions, one per round of 2 iterations on small rollouts,
+about a minute; with the paper's settings, no ``--config``, 40 queries need ``--budget 4000000``
+or more on Swimmer) checks its options (a budget PBMORL cannot spend, a malformed ``--config``:
+one line, exit status 2, nothing written), prints the page's URL (127.0.0.1 only, with the session
+token) and trains; at each consultation the page shows both candidates (rollout videos, objective
+vectors, the EP with both highlighted), queries used out of the budget, env steps and the
+preference model's top policies. Rerunning the same command (options may be omitted; a given
+option must match the session) resumes at the same question by deterministic replay (see
+:mod:`pbmorl.interactive.session`; replay costs the training time up to that question). When the
+run ends the page lists the preferred policies with their videos and policy files; the server
+keeps serving until "Close session" or Ctrl-C (``--exit-when-done`` exits at once). ``--console``
+answers at the terminal instead (the console decision maker, with the same session log), for
+machines without a browser. Without ``--session`` the session goes to
+``$XDG_DATA_HOME/pbmorl-suite/sessions/default`` (``~/.local/share/...``), named on stdout.
 
 One process per session: the command locks the session directory (:mod:`pbmorl.interactive.lock`)
 before it writes anything or binds a port; a second command on the same ``--session`` exits
@@ -21,7 +28,6 @@ Ctrl-C and SIGTERM (SIGTERM and SIGHUP are handled as Ctrl-C), and by the OS if 
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import signal
 import sys
@@ -83,7 +89,9 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--queries", type=int, help="queries q (new sessions: the config's, 40)")
     p.add_argument("--config", help="PBMORL config overrides as JSON, e.g. "
                    "'{\"moppo\": {\"num_envs\": 2}}'")
-    p.add_argument("--session", default="pbmorl-session", help="session directory")
+    p.add_argument("--session", default=None,
+                   help="session directory (default: $XDG_DATA_HOME/pbmorl-suite/sessions/"
+                        "default, i.e. ~/.local/share/...; named on stdout)")
     p.add_argument("--host", default="127.0.0.1", help="only 127.0.0.1 is accepted")
     p.add_argument("--port", type=int, default=0,
                    help="port (0: the session's previous one if free, else any free one)")
@@ -110,6 +118,10 @@ def _take(lock) -> None:
 
 def main(argv: list[str] | None = None) -> int:
     a = _parser().parse_args(argv)
+    a.default_session = a.session is None
+    if a.session is None:
+        from pbmorl.interactive.options import default_session_dir
+        a.session = default_session_dir()
     if a.host != "127.0.0.1":
         print(f"error: the server binds 127.0.0.1 only, not {a.host}", file=sys.stderr)
         return 2
@@ -137,6 +149,42 @@ def main(argv: list[str] | None = None) -> int:
             signal.signal(sig, handler)
 
 
+def _checked_options(a: argparse.Namespace, config_class: type
+                     ) -> tuple[dict | None, dict | None]:
+    """The run's config overrides and video settings from the options, after every check a
+    start can fail on (task, budget, config's fields and types, PBMORL's plan for the budget;
+    a resumed session's stored arguments fill the ones left out).
+
+    Raises:
+        ValueError, TypeError, KeyError: one line naming the option (or field) and what it
+            expects.
+    """
+    import envs
+    from pbmorl.interactive.options import check_plan, parse_config, stored_args
+
+    config = parse_config(a.config, config_class) if a.config else None
+    if a.queries is not None:
+        config = {**(config or {}), "n_queries": a.queries}
+    try:
+        w, h = (int(x) for x in a.video_size.lower().split("x"))
+    except ValueError:
+        raise ValueError(f"--video-size must be WIDTHxHEIGHT, e.g. 240x180, got "
+                         f"{a.video_size!r}") from None
+    video = None if a.no_video else {"width": w, "height": h, "max_frames": a.video_frames}
+    if a.task is not None:
+        envs.task_spec(a.task)
+    if a.budget is not None and a.budget < 1:
+        raise ValueError(f"--budget must be >= 1, got {a.budget}")
+    if config is not None:
+        config_class.coerce(config).validate()
+    stored = stored_args(a.session)
+    task = a.task if a.task is not None else stored.get("task")
+    budget = a.budget if a.budget is not None else stored.get("budget")
+    if task is not None and budget is not None:
+        check_plan(task, int(budget), config if config is not None else stored.get("config"))
+    return config, video
+
+
 def _run(a: argparse.Namespace, lock) -> int:
     from pbmorl.algorithm import PBMORL
     from pbmorl.core.decision import ConsoleDM
@@ -145,23 +193,13 @@ def _run(a: argparse.Namespace, lock) -> int:
     from pbmorl.interactive.server import SessionState, start_server
     from pbmorl.interactive.session import Session, SessionMismatchError
 
-    config = json.loads(a.config) if a.config else None
-    if a.queries is not None:
-        config = {**(config or {}), "n_queries": a.queries}
-    w, h = (int(x) for x in a.video_size.lower().split("x"))
-    video = None if a.no_video else {"width": w, "height": h, "max_frames": a.video_frames}
-    import envs
-
-    try:  # check the options before a new session stores them
-        if a.task is not None:
-            envs.task_spec(a.task)
-        if a.budget is not None and a.budget < 1:
-            raise ValueError(f"--budget must be >= 1, got {a.budget}")
-        if config is not None:
-            PBMORL.config_class.coerce(config).validate()
+    try:  # check the options before a session is touched or a URL printed
+        config, video = _checked_options(a, PBMORL.config_class)
     except (ValueError, TypeError, KeyError) as err:
-        print(f"error: {err}", file=sys.stderr)
+        text = err.args[0] if isinstance(err, KeyError) and err.args else err
+        print(f"error: {text}", file=sys.stderr)
         return 2
+    import envs
     if not lock.held:  # a new session directory
         os.makedirs(a.session, exist_ok=True)
         _take(lock)
@@ -179,6 +217,8 @@ def _run(a: argparse.Namespace, lock) -> int:
     n_queries = PBMORL.config_class.coerce(args["config"]).n_queries
     note = (f"resuming session {session.root}: {len(session.answers)} recorded answers"
             if session.resumed else f"new session {session.root}")
+    if a.default_session:
+        note += " (the default folder; --session DIR picks another)"
     print(note, flush=True)
 
     def run(dm) -> RunResult:
