@@ -2,7 +2,7 @@ r"""``python -m pbmorl.interactive``: PBMORL with a person answering on a local 
 
     python -m pbmorl.interactive --task MO-Swimmer-v2 --budget 30000 --queries 4 \
         --config '{"iterations_per_round": 2, "moppo": {"num_steps": 128, "update_epochs": 2}}' \
-        --session my-session
+        --video-frames 20 --session my-session
 
 (a short session to try the page: 4 questions, one per round of 2 iterations on small rollouts,
 about a minute; with the paper's settings, no ``--config``, 40 queries need ``--budget 4000000``
