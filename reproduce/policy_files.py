@@ -17,7 +17,7 @@ from pbmorl.core.atomic import atomic_write
 from pbmorl.core.interface import RunResult
 
 __all__ = ["POLICIES_FORMAT", "StoredPolicies", "policies_path", "write_policies",
-           "load_policies", "chosen_policy"]
+           "load_policies", "chosen_policy", "save_run"]
 
 POLICIES_FORMAT = "pbmorl-policies-v1"
 
@@ -53,6 +53,26 @@ def write_policies(path: str | os.PathLike, result: RunResult, checksum: str,
     atomic_write(path, lambda fh: np.savez(fh, **arrays), binary=True,
                  tmp=tmp or os.path.join(folder, f".{name}.tmp"))
     return True
+
+
+def save_run(run: RunResult, path: str | os.PathLike) -> str | None:
+    """Save ``run`` at ``path`` (:meth:`RunResult.save`) and the EP policies it kept beside it
+    (:func:`policies_path`, carrying the saved record's content checksum, as a grid's record
+    does), so that ``python -m reproduce.watch PATH`` can render them. Returns the policies
+    file's path, or None where the run kept no policies (a stale file there is removed)."""
+    import json
+
+    from reproduce.store import content_checksum
+
+    run.save(path)
+    with open(path, encoding="utf-8") as fh:
+        checksum = content_checksum(json.load(fh))
+    ppath = policies_path(path)
+    if write_policies(ppath, run, checksum):
+        return ppath
+    if os.path.exists(ppath):
+        os.unlink(ppath)
+    return None
 
 
 @dataclass(frozen=True)

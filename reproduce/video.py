@@ -10,7 +10,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-__all__ = ["VideoError", "mp4_backend", "check_output", "write_video"]
+__all__ = ["VideoError", "mp4_backend", "check_output", "write_video", "titled"]
 
 
 class VideoError(Exception):
@@ -44,11 +44,34 @@ def check_output(path: str) -> str:
     raise VideoError(f"--out {path}: the video must be a .gif or an .mp4 file")
 
 
-def write_video(frames: Sequence[np.ndarray], path: str, frame_dt: float) -> None:
-    """Write ``frames`` at real-time speed (one per ``frame_dt`` s), atomically."""
+def titled(frames: Sequence[np.ndarray], title: Sequence[str]) -> list[np.ndarray]:
+    """The frames (H, W, 3) uint8 with ``title``'s lines written in white on a dark band across
+    their top (Pillow's default font; the frames keep their size)."""
+    from PIL import Image, ImageDraw, ImageFont
+
+    font = ImageFont.load_default()
+    out = []
+    for frame in frames:
+        image = Image.fromarray(np.asarray(frame, dtype=np.uint8)).convert("RGB")
+        draw = ImageDraw.Draw(image)
+        line_h = 12
+        draw.rectangle([0, 0, image.width, 4 + line_h * len(title)], fill=(20, 20, 20))
+        for k, line in enumerate(title):
+            draw.text((4, 2 + line_h * k), line, fill=(255, 255, 255), font=font)
+        out.append(np.asarray(image))
+    return out
+
+
+def write_video(frames: Sequence[np.ndarray], path: str, frame_dt: float,
+                title: Sequence[str] = ()) -> None:
+    """Write ``frames`` at real-time speed (one per ``frame_dt`` s), atomically; ``title``'s
+    lines are drawn across the top of every frame (:func:`titled`) and, in a GIF, kept as its
+    comment."""
     kind = check_output(path)
     if not frames:
         raise VideoError("no frames to write")
+    if title:
+        frames = titled(frames, title)
     folder = os.path.dirname(os.path.abspath(path))
     os.makedirs(folder, exist_ok=True)
     tmp = os.path.join(folder, f".{os.path.basename(path)}.tmp-{os.getpid()}.{kind}")
@@ -57,7 +80,8 @@ def write_video(frames: Sequence[np.ndarray], path: str, frame_dt: float) -> Non
             from PIL import Image
             images = [Image.fromarray(np.asarray(f, dtype=np.uint8)) for f in frames]
             images[0].save(tmp, format="GIF", save_all=True, append_images=images[1:],
-                           duration=max(20, int(round(1000 * frame_dt))), loop=0)
+                           duration=max(20, int(round(1000 * frame_dt))), loop=0,
+                           comment="\n".join(title).encode("utf-8"))
         else:
             import imageio.v2 as iio
             fps = 1.0 / frame_dt
