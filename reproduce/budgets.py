@@ -3,11 +3,12 @@
 - ``paper``: the paper's Table 4: 8×10^6 training env steps on MuJoCo (m = 2 and 3), 4×10^6 on
   MMSD, 40 decision-maker queries, seeding 5% (MuJoCo) or 1% (MMSD) of the budget, 6 or 21
   subtasks, PGMORL's MOPPO settings per task; 10 seeds. For a cluster (``--executor ray``).
-- ``small``: what one 2-core machine finishes in a day per table: 5×10^5 env steps per policy on
-  MuJoCo (1/16 of the paper's) and 2×10^5 on MMSD (1/20), 40 queries, 5 seeds (with 3 a two-sided
-  rank-sum test cannot reach p < 0.05; with 5 it can), and MOPPO rollouts
-  of 512 steps per copy instead of 2048 on MuJoCo, so that the short budget still allows the
-  query rounds that 40 queries need (at most one query per policy and round).
+- ``small``: what one 2-core machine finishes in 1.5 to 2 days per table (``--plan`` for Table 6's
+  450 runs, 2026-12-21, Zen 3: 33–48 h on 2 workers, 67–95 core-hours): 5×10^5 env steps per policy
+  on MuJoCo (1/16 of the paper's) and 2×10^5 on MMSD (1/20), 40 queries, 5 seeds (with 3 a
+  two-sided rank-sum test cannot reach p < 0.05; with 5 it can), and MOPPO rollouts of 512 steps
+  per copy instead of 2048 on MuJoCo, so that the short budget still allows the query rounds that
+  40 queries need (at most one query per policy and round).
 - ``smoke``: what CI runs, the whole of Table 6 in minutes: 8 MOPPO iterations of tiny batches
   per policy, PBMORL rounds of 2 iterations, 2 queries, 1 seed. Its numbers check the pipeline,
   not the method.
@@ -203,7 +204,7 @@ BUDGETS: dict[str, BudgetLevel] = {
         seeds=5, moppo={"mujoco2": {"num_steps": 512, **_ONE_THREAD},
                         "mujoco3": {"num_steps": 512, **_ONE_THREAD}, "mmsd": _ONE_THREAD,
                         "go2": _SMALL_GO2, "go2_5obj": _SMALL_GO2},
-        description="one 2-core machine, about a day per table"),
+        description="one 2-core machine, 1.5 to 2 days per table"),
     "paper": BudgetLevel(
         "paper", {"mujoco2": 8_000_000, "mujoco3": 8_000_000, "mmsd": 4_000_000,
                   "go2": 8_000_000, "go2_5obj": 8_000_000},

@@ -193,3 +193,23 @@ def test_every_documented_command_is_covered():
     assert set(NOT_RUN) <= set(bash)  # a listed reason for a command the docs no longer show
     assert {m for m, _ in help_commands()} >= {"pbmorl.interactive",
                                                "reproduce.check_outputs"}
+
+
+def test_the_docs_agree_with_what_plan_measured():
+    """The main job's and the budgets' wording of the small Table 6 agree with ``--plan``'s
+    figure (33–48 h on 2 workers for its 450 runs), and the docs say what the speed check
+    measured: pinned to one core, idle and loaded (issue 35, item 7)."""
+    import reproduce.budgets as budgets
+
+    texts = {path: open(os.path.join(ROOT, path), encoding="utf-8").read()
+             for path in ("scripts/main.sh", "reproduce/budgets.py", "docs/guide.md",
+                          "README.md")}
+    for path, text in texts.items():
+        assert not re.search(r"about a day|in a day", text), f"{path} still says a day"
+    for path in ("scripts/main.sh", "reproduce/budgets.py", "docs/guide.md"):
+        assert re.search(r"33.48 h on 2 workers, 67.95 core-hours", texts[path]), path
+        assert "1.5 to" in texts[path] and "450 runs" in texts[path], path
+    assert "1.5 to 2 days" in budgets.get_budget("small").description
+    for path in ("README.md", "docs/guide.md"):
+        plan = texts[path]
+        assert "pinned to one core" in plan and "43 s" in plan and "92 s" in plan, path
