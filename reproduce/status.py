@@ -8,6 +8,10 @@ from the progress file its bar writes, :mod:`reproduce.grid_progress`), **interr
 checkpoint and no live lock: rerunning its grid resumes it from there), or **stale lock** (a
 lock whose process is gone and no checkpoint: it starts afresh). It reads file names, locks
 and progress files only; it never unpickles a checkpoint.
+
+Records are read too: one the grid would refuse and rerun (torn, or edited so that its content
+no longer matches its checksum) is counted and listed apart as **invalid**, with the grid's
+reason (:mod:`reproduce.record_check`).
 """
 
 from __future__ import annotations
@@ -20,6 +24,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 from reproduce.grid_progress import progress_path, read_fraction, seconds_left
+from reproduce.record_check import record_problem
 from reproduce.store import RECORD_ROOT, RecordStore
 
 __all__ = ["RunFiles", "scan", "report", "main"]
@@ -28,7 +33,8 @@ __all__ = ["RunFiles", "scan", "report", "main"]
 @dataclass(frozen=True)
 class RunFiles:
     """One run's files under a record folder: ``name`` (budget/algorithm/task/stem), its state
-    (``finished``, ``running``, ``interrupted`` or ``stale lock``), the fraction its progress
+    (``finished``, ``invalid``: see ``problem``, ``running``, ``interrupted`` or
+    ``stale lock``), the fraction its progress
     file gives and (running) its seconds left at its speed so far, and its checkpoint's age in
     seconds and size in bytes (each None where unknown)."""
 
@@ -39,6 +45,7 @@ class RunFiles:
     left_s: float | None = None
     checkpoint_age_s: float | None = None
     checkpoint_bytes: int | None = None
+    problem: str | None = None  # why an invalid record is refused
 
 
 def scan(root: str) -> list[RunFiles]:
@@ -58,8 +65,10 @@ def scan(root: str) -> list[RunFiles]:
         age = size = None
         if os.path.exists(ckpt):
             age, size = now - os.path.getmtime(ckpt), os.path.getsize(ckpt)
+        problem = None
         if os.path.exists(stem + ".json"):
-            state = "finished"
+            problem = record_problem(stem + ".json")  # the grid's checks, checksum included
+            state = "finished" if problem is None else "invalid"
         elif store.lock_live(stem + ".json.lock"):
             state = "running"
         elif age is not None:
@@ -70,7 +79,8 @@ def scan(root: str) -> list[RunFiles]:
             continue
         progress = progress_path(ckpt)
         left = seconds_left(progress) if state == "running" else None
-        out.append(RunFiles(budget, rel, state, read_fraction(progress), left, age, size))
+        out.append(RunFiles(budget, rel, state, read_fraction(progress), left, age, size,
+                            problem=problem))
     return out
 
 
@@ -86,10 +96,14 @@ def report(runs: Sequence[RunFiles], budgets: Sequence[str] | None = None) -> st
             continue
         rs = [r for r in runs if r.budget == budget]
         counts = {s: sum(r.state == s for r in rs)
-                  for s in ("finished", "running", "interrupted", "stale lock")}
+                  for s in ("finished", "invalid", "running", "interrupted", "stale lock")}
         lines.append(f"{budget}: " + ", ".join(f"{n} {s}" for s, n in counts.items() if n))
         for r in rs:
             if r.state == "finished":
+                continue
+            if r.state == "invalid":
+                lines.append(f"  {'invalid':<11} {r.name.split(os.sep, 1)[1]}: {r.problem}; "
+                             "its grid reruns it")
                 continue
             bits = [f"{r.fraction:.0%} done" if r.fraction is not None else "progress unknown"]
             if r.left_s is not None:
