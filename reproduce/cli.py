@@ -16,6 +16,7 @@ import glob
 import os
 import shlex
 import sys
+import time
 from collections.abc import Callable, Sequence
 
 import pandas as pd
@@ -26,12 +27,13 @@ from reproduce import paper as paper_mod
 from reproduce import registry
 from reproduce.budgets import BUDGETS, PROTOCOLS, BudgetLevel, get_budget
 from reproduce.experiments import Experiment
-from reproduce.plan import PlannedRun, brief, format_plan, plan_runs, speed_check
+from reproduce.plan import PlannedRun, brief, estimate_s, format_plan, plan_runs, speed_check
 from reproduce.runner import RECORD_ROOT, GridStopped, RecordStore, RunSpec, run_grid
 from reproduce.tables import score, sign_checks, summarise, to_latex, to_markdown
 
 __all__ = ["parse", "add_grid_arguments", "parse_checked", "run_experiment", "run_or_load",
-           "table_main", "Context", "retire_partial", "show_plan", "plan_items"]
+           "table_main", "Context", "retire_partial", "show_plan", "plan_items",
+           "within_admission"]
 
 
 class Context:
@@ -40,7 +42,7 @@ class Context:
     def __init__(self, exp: Experiment, budget: BudgetLevel, seeds: list[int],
                  results: dict[RunSpec, RunResult], out: str, command: str,
                  only: list[str] | None, total: int | None = None, complete: bool = False,
-                 runs: str = RECORD_ROOT, planned: bool = False) -> None:
+                 runs: str = RECORD_ROOT, planned: bool = False, selection: str = "") -> None:
         self.exp, self.budget, self.seeds, self.results = exp, budget, seeds, results
         self.planned = planned  # --plan: the plan was printed, nothing ran or is written
         self.runs = runs
@@ -48,6 +50,7 @@ class Context:
         # every run of the whole grid (no --only, no --no-run) finished: the outputs written
         # to ``out`` supersede any partial ones in ``out/partial/`` (:func:`retire_partial`)
         self.complete = complete
+        self.selection = selection  # what a partial grid was restricted to (``_partial_what``)
 
     def header(self) -> list[str]:
         lines = [f"Command: `{self.command}`", "", f"Budget: {self.budget.summary()}. "
@@ -57,9 +60,11 @@ class Context:
         if self.total is not None and self.total > len(self.results):
             lines += ["", f"**Partial**: {len(self.results)} of {self.total} runs of the grid are "
                       "finished; rows without runs are missing and means cover the seeds done."]
-        if self.only or len(self.seeds) != self.budget.seeds:
-            lines += ["", f"**Partial grid**: {_partial_what(self.only, self.seeds, self.budget)}"
-                      " (the whole grid's outputs are written one folder up)."]
+        what = self.selection or (_partial_what(self.only, self.seeds, self.budget)
+                                  if self.only or len(self.seeds) != self.budget.seeds else "")
+        if what:
+            lines += ["", f"**Partial grid**: {what} (the whole grid's outputs are written one "
+                      "folder up)."]
         return lines
 
 
@@ -93,12 +98,20 @@ def add_grid_arguments(parser: argparse.ArgumentParser, seeds_help: str, only_he
     parser.add_argument("--address", default=None, help="Ray cluster address (--executor ray)")
     parser.add_argument("--only", nargs="+", default=None, metavar="TASK", help=only_help)
     parser.add_argument("--runs", default=RECORD_ROOT, help="record folder (results/runs)")
+    parser.add_argument("--checkpoints", default=None, metavar="DIR",
+                        help="folder of the runs' in-run checkpoints (default: $PBMORL_CHECKPOINTS"
+                             ", else ~/.cache/pbmorl-suite/checkpoints): outside the work tree, "
+                             "so a run cut off resumes from another clone or worktree")
     parser.add_argument("--out", default=None,
                         help="output folder (results/<budget>, or results/<budget>-equal-compute)")
     parser.add_argument("--no-progress", action="store_true")
     parser.add_argument("--plan", action="store_true",
                         help="print the grid's runs, env steps per column and the estimated wall "
                              "time (from a ~10 s speed check here), then exit without training")
+    parser.add_argument("--within", type=float, default=None, metavar="HOURS",
+                        help="train one part of the grid: start only runs whose --plan "
+                             "estimate (test episodes at the horizon) ends within HOURS from "
+                             "now, longest first; the rest are left for a later call")
     parser.add_argument("--cores", type=int, default=None, metavar="N",
                         help="with --plan: also estimate the wall time on an N-core Ray cluster")
     parser.add_argument("--no-run", action="store_true",
@@ -119,6 +132,11 @@ def parse_checked(parser: argparse.ArgumentParser, argv: Sequence[str] | None
         parser.error(f"--cores must be >= 1 (the Ray cluster's cores), got {args.cores}")
     if args.cores is not None and not args.plan:
         parser.error("--cores goes with --plan (the cluster estimate)")
+    if args.within is not None and not args.within > 0:
+        parser.error(f"--within must be a positive number of hours, got {args.within}")
+    if args.within is not None and (args.plan or args.no_run):
+        parser.error("--within trains a part of the grid; it does not go with --plan or "
+                     "--no-run")
     return args
 
 
@@ -131,43 +149,74 @@ def parse(exp: Experiment, argv: Sequence[str] | None, what: str) -> argparse.Na
                     f"results/<budget>/{exp.name}.* with the paper's values beside ours.")
     add_grid_arguments(parser, "number of seeds 0..K-1 (default: the budget's)",
                        f"restrict to these tasks ({', '.join(exp.tasks)})")
+    parser.add_argument("--preferences", nargs="+", default=None, metavar="PREF",
+                        help="restrict to these rows of each task (the DM's preferred "
+                             "objective, e.g. f2); with --only, one row: --only MO-Hopper-v2 "
+                             "--preferences f2")
+    parser.add_argument("--columns", nargs="+", default=None, metavar="LABEL",
+                        help="train only these columns ("
+                             f"{', '.join(c.label for c in exp.columns)}); the other columns' "
+                             "finished records are tabulated beside them, nothing else runs")
     args = parse_checked(parser, argv)
     if args.only:
         unknown = sorted(set(args.only) - set(exp.tasks))
         if unknown:
             parser.error(f"unknown task(s) for {exp.name}: {', '.join(unknown)}; choose from "
                          f"{', '.join(exp.tasks)}")
+    try:
+        exp.restricted(args.preferences, args.columns)
+    except ValueError as err:
+        parser.error(str(err))
     return args
 
 
 def run_experiment(exp: Experiment, argv: Sequence[str] | None, what: str) -> Context:
-    """Parse the command line and run (or load) the experiment's grid."""
+    """Parse the command line and run (or load) the experiment's grid: ``--preferences``
+    restricts its rows, ``--columns`` what trains (the other columns are loaded where their
+    records exist)."""
     args = parse(exp, argv, what)
+    exp = exp.restricted(args.preferences)
     budget = get_budget(args.budget).with_protocol(args.protocol)
     seeds = list(range(args.seeds if args.seeds is not None else budget.seeds))
     specs = exp.specs(budget, seeds, args.only)
+    trained = exp.restricted(columns=args.columns)
     words = list(sys.argv[1:] if argv is None else argv)
     command = " ".join(["python", "-m", f"reproduce.{exp.name}", *map(shlex.quote, words)])
     print(f"{exp.name}: {len(specs)} runs; {budget.summary()}", flush=True)
-    planned = plan_runs(plan_items(exp, budget, seeds, args.only), args.runs)
+    planned = plan_runs(plan_items(trained, budget, seeds, args.only), args.runs)
     if show_plan(exp.name, planned, args):
         return Context(exp, budget, seeds, {}, "", command, args.only, len(specs), planned=True)
-    results = run_or_load(specs, args, command)
+    results = _run_columns(specs, set(trained.specs(budget, seeds, args.only)), args, command,
+                           within_admission(planned, args))
     done = {s: r for s, r in zip(specs, results, strict=True) if r is not None}
     out = args.out or os.path.join("results", budget.folder)
-    whole = not args.only and len(seeds) == budget.seeds  # the budget's whole grid
+    whole = (not args.only and len(seeds) == budget.seeds and args.preferences is None
+             and args.columns is None)  # the budget's whole grid
+    selection = _partial_what(args.only, seeds, budget, args.preferences, args.columns)
     if args.no_run or not whole:  # never over a whole grid's outputs
         out = os.path.join(out, "partial")
     if args.no_run:
         print(f"{exp.name}: {len(done)} of {len(specs)} runs finished; tabulating those",
               flush=True)
     if not whole:
-        print(f"{exp.name}: a partial grid ({_partial_what(args.only, seeds, budget)}); "
-              f"outputs go to {out}/", flush=True)
+        print(f"{exp.name}: a partial grid ({selection}); outputs go to {out}/", flush=True)
     os.makedirs(out, exist_ok=True)
     complete = not args.no_run and whole and len(done) == len(specs)
     return Context(exp, budget, seeds, done, out, command, args.only, len(specs), complete,
-                   args.runs)
+                   args.runs, selection="" if whole else selection)
+
+
+def _run_columns(specs: Sequence[RunSpec], trained: set[RunSpec], args: argparse.Namespace,
+                 command: str, admit: Callable[[RunSpec], bool] | None = None
+                 ) -> list[RunResult | None]:
+    """The results of ``specs``: those in ``trained`` run or loaded (:func:`run_or_load`), the
+    rest (columns not selected with ``--columns``) loaded where finished, else None."""
+    if len(trained) == len(set(specs)):
+        return run_or_load(specs, args, command, admit)
+    ran = dict(zip(to_run := [s for s in specs if s in trained],
+                   run_or_load(to_run, args, command, admit), strict=True))
+    store = RecordStore(args.runs)
+    return [ran[s] if s in ran else store.load(s, warn=False) for s in specs]
 
 
 def plan_items(exp: Experiment, budget: BudgetLevel, seeds: Sequence[int],
@@ -192,8 +241,32 @@ def show_plan(name: str, planned: Sequence[PlannedRun], args: argparse.Namespace
     return True
 
 
-def _partial_what(only: Sequence[str] | None, seeds: Sequence[int], budget: BudgetLevel) -> str:
+def within_admission(planned: Sequence[PlannedRun], args: argparse.Namespace
+                     ) -> Callable[[RunSpec], bool] | None:
+    """With ``--within H``: after the speed check, a test that admits a run only while its
+    estimate (every test episode at the horizon, the plan's high figure) still ends within H
+    hours of now; None without it. Prints what fits at the start."""
+    if getattr(args, "within", None) is None:
+        return None
+    check = speed_check(planned)
+    estimate = {r.spec: estimate_s(r, check, planned, full_eval=True) for r in planned}
+    deadline = time.time() + args.within * 3600.0
+    pending = [r for r in planned if not r.done]
+    fit = [r for r in pending if estimate[r.spec] <= args.within * 3600.0]
+    print(f"--within {args.within:g} h: runs start only while their estimate ends by "
+          f"{time.strftime('%H:%M', time.localtime(deadline))}; {len(fit)} of {len(pending)} "
+          "missing runs fit on their own (estimates: --plan)", flush=True)
+    return lambda spec: time.time() + estimate.get(spec, 0.0) <= deadline
+
+
+def _partial_what(only: Sequence[str] | None, seeds: Sequence[int], budget: BudgetLevel,
+                  preferences: Sequence[str] | None = None,
+                  columns: Sequence[str] | None = None) -> str:
     parts = [f"--only {' '.join(only)}"] if only else []
+    if preferences:
+        parts.append(f"--preferences {' '.join(preferences)}")
+    if columns:
+        parts.append(f"--columns {' '.join(map(shlex.quote, columns))} trained")
     if len(seeds) != budget.seeds:
         parts.append(f"{len(seeds)} of the budget's {budget.seeds} seeds")
     return ", ".join(parts)
@@ -225,11 +298,12 @@ def retire_partial(out: str, name: str) -> list[str]:
 _EXIT = {"SIGINT": 130, "SIGTERM": 143}  # the shell's 128 + signal number
 
 
-def run_or_load(specs: Sequence[RunSpec], args: argparse.Namespace, command: str = ""
-                ) -> list[RunResult | None]:
+def run_or_load(specs: Sequence[RunSpec], args: argparse.Namespace, command: str = "",
+                admit: Callable[[RunSpec], bool] | None = None) -> list[RunResult | None]:
     """The grid's results: with ``--no-run`` the finished records only (None where missing),
-    else through the runner with the command line's executor options, then one line
-    ``N runs: X trained, Y loaded from records``.
+    else through the runner with the command line's executor options (``admit``: which missing
+    runs may start, :func:`within_admission`), then one line ``N runs: X trained, Y loaded from
+    records`` (and one with the runs left for a later part).
 
     A grid stopped by SIGINT or SIGTERM prints one line (what finished, what did not, how to
     resume) and exits with 130 or 143; finished records are kept."""
@@ -240,7 +314,8 @@ def run_or_load(specs: Sequence[RunSpec], args: argparse.Namespace, command: str
     counts: dict[str, int] = {}
     try:
         results = run_grid(specs, args.runs, executor=args.executor, workers=args.workers,
-                           address=args.address, progress=not args.no_progress, counts=counts)
+                           address=args.address, progress=not args.no_progress, counts=counts,
+                           checkpoints=getattr(args, "checkpoints", None), admit=admit)
     except GridStopped as stop:
         done = counts.get("loaded", 0) + counts.get("trained", 0)
         print(f"stopped by {stop.signal_name}: {done} of {len(unique)} runs finished (records "
@@ -249,6 +324,9 @@ def run_or_load(specs: Sequence[RunSpec], args: argparse.Namespace, command: str
         raise SystemExit(_EXIT.get(stop.signal_name, 1)) from None
     print(f"{len(unique)} runs: {counts['trained']} trained, {counts['loaded']} loaded from "
           "records", flush=True)
+    if counts.get("deferred"):
+        print(f"{counts['deferred']} runs left for a later part (their estimates would not end "
+              f"within --within {args.within:g} h); resume with the same command", flush=True)
     return results
 
 
@@ -268,6 +346,8 @@ def write_table(ctx: Context) -> pd.DataFrame:
         fh.write(md)
     with open(f"{base}.tex", "w") as fh:
         fh.write(to_latex(exp, table, ctx.header()))
+    if not ctx.complete:
+        write_progress(ctx, f"{base}_progress.csv")
     print(md)
     from reproduce.cell_policies import write_cell_policies
     written, skipped = write_cell_policies(ctx, per_seed)
@@ -277,6 +357,18 @@ def write_table(ctx: Context) -> pd.DataFrame:
     if ctx.complete:
         retire_partial(ctx.out, exp.name)
     return table
+
+
+def write_progress(ctx: Context, path: str) -> None:
+    """A partial table's progress (what the README's progress line reads,
+    :mod:`reproduce.verdict`): its budget, protocol, seeds, the selection it was restricted to,
+    and its finished and total runs."""
+    lo, hi = (min(ctx.seeds), max(ctx.seeds)) if ctx.seeds else (0, 0)
+    seeds = "" if not ctx.seeds else str(lo) if lo == hi else f"{lo}-{hi}"
+    pd.DataFrame([{"table": ctx.exp.name, "budget": ctx.budget.name,
+                   "protocol": ctx.budget.protocol, "seeds": seeds, "selection": ctx.selection,
+                   "runs_done": len(ctx.results), "runs_total": ctx.total}]).to_csv(
+        path, index=False)
 
 
 def table_main(exp: Experiment, argv: Sequence[str] | None = None,

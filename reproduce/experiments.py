@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import copy
 from collections.abc import Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import envs
@@ -78,6 +78,8 @@ class Experiment:
         metrics: ``eps_star`` and/or ``eps_bar``.
         preference_kinds: ``"f"`` (the DM prefers f_i: f1, f2, …) and/or ``"fz"`` (fuzzy: 0.7 on
         f_i, 0.3 shared by the others; App. D.5): fz1, fz2, …. ε is taken on objective i.
+        preference_filter: only these preferences (None: all; :meth:`restricted`), e.g.
+        ``("f2",)`` for one row of a task.
     """
 
     name: str
@@ -87,10 +89,42 @@ class Experiment:
     columns: tuple[Column, ...]
     metrics: tuple[str, ...] = ("eps_star", "eps_bar")
     preference_kinds: tuple[str, ...] = ("f",)
+    preference_filter: tuple[str, ...] | None = None
 
     def preferences(self, task_id: str) -> list[str]:
+        """The preferences (rows) of ``task_id``: f1..fm (and fz1..fzm), less any filtered out."""
         m = envs.task_spec(task_id).n_obj
-        return [f"{kind}{i + 1}" for kind in self.preference_kinds for i in range(m)]
+        prefs = [f"{kind}{i + 1}" for kind in self.preference_kinds for i in range(m)]
+        if self.preference_filter is None:
+            return prefs
+        return [p for p in prefs if p in self.preference_filter]
+
+    def restricted(self, preferences: Sequence[str] | None = None,
+                   columns: Sequence[str] | None = None) -> Experiment:
+        """This experiment on ``preferences`` only (rows, e.g. ``["f2"]``) and ``columns`` only
+        (labels); None keeps all. The first column stays the reference where it is kept.
+
+        Raises:
+            ValueError: a preference no task of the experiment has, or an unknown column label
+                (the message lists the valid ones).
+        """
+        out = self
+        if preferences is not None:
+            known = sorted({p for t in self.tasks for p in replace(
+                self, preference_filter=None).preferences(t)})
+            unknown = sorted(set(preferences) - set(known))
+            if unknown or not preferences:
+                raise ValueError(f"{self.name} has no preference(s) {', '.join(unknown)}; its "
+                                 f"preferences: {', '.join(known)}")
+            out = replace(out, preference_filter=tuple(preferences))
+        if columns is not None:
+            labels = [c.label for c in self.columns]
+            unknown = sorted(set(columns) - set(labels))
+            if unknown or not columns:
+                raise ValueError(f"{self.name} has no column(s) {', '.join(unknown)}; its "
+                                 f"columns: {', '.join(labels)}")
+            out = replace(out, columns=tuple(c for c in self.columns if c.label in columns))
+        return out
 
     def cells(self, only: Sequence[str] | None = None) -> list[tuple[str, Column]]:
         """The (task, column) pairs this experiment runs, restricted to ``only`` tasks."""

@@ -41,6 +41,7 @@ from reproduce.cli import (
     retire_partial,
     run_or_load,
     show_plan,
+    within_admission,
 )
 from reproduce.figures import save
 from reproduce.go2_experiments import Go2Experiment, Go2Row, go2_seeds
@@ -159,7 +160,7 @@ def run_go2(exp: Go2Experiment, argv: Sequence[str] | None, budget: str = "small
                          for (row, _), spec in zip(cells, specs, strict=True)], args.runs)
     if show_plan(exp.name, planned, args):
         return Go2Context(exp, budget, seeds, {}, out, command, len(cells), planned=True)
-    results = run_or_load(specs, args, command)
+    results = run_or_load(specs, args, command, within_admission(planned, args))
     done = {cell: r for cell, r in zip(cells, results, strict=True) if r is not None}
     whole = len(seeds) == go2_seeds(budget) and len(rows) == len(exp.rows)
     if args.no_run or not whole:  # never over a whole grid's outputs

@@ -47,7 +47,7 @@ from reproduce.store import RecordStore, RunSpec
 
 __all__ = ["PlannedRun", "ColumnCost", "Speed", "Probe", "SpeedCheck", "plan_runs",
            "column_costs", "moppo_speed", "speed_check", "one_core", "estimate_s", "schedule",
-           "format_plan", "brief"]
+           "format_plan", "brief", "per_run_lines"]
 
 CHECK_S = 10.0  # the speed check's time box (seconds); a probe started before it ends finishes
 
@@ -347,12 +347,17 @@ def format_plan(name: str, runs: Sequence[PlannedRun], check: SpeedCheck, worker
     low–high (test episodes as short as in the speed check – all at the horizon)."""
     low = [estimate_s(r, check, runs) for r in runs]
     high = [estimate_s(r, check, runs, full_eval=True) for r in runs]
-    lines = [brief(name, runs), f"speed check ({check.seconds:.1f} s on this machine):"]
-    for (task, _, K), s in sorted(check.speeds.items()):
-        lines.append(f"  MOPPO {task}, K = {K}: training {s.train_rate:,.0f} env steps/s, "
-                     f"evaluation {s.eval_rate:,.0f} env steps/s, {s.eval_per_train():.2f} "
-                     f"evaluation steps per training step ({s.eval_per_train(True):.2f} at the "
-                     "horizon)")
+    lines = [brief(name, runs), f"speed check ({check.seconds:.1f} s on one core of this "
+             "machine):"]
+    grid = {_key(r.spec, runs) for r in runs if not r.done}
+    for key, s in sorted(check.speeds.items()):
+        task, settings, K = key
+        whose = ("the grid's runs" if key in grid else "the smoke probes") + ": " + (
+            _settings(settings) or "task defaults")
+        lines.append(f"  MOPPO {task}, K = {K} ({whose}): training {s.train_rate:,.0f} env "
+                     f"steps/s, evaluation {s.eval_rate:,.0f} env steps/s, "
+                     f"{s.eval_per_train():.2f} evaluation steps per training step "
+                     f"({s.eval_per_train(True):.2f} at the horizon)")
     for (alg, kind), p in sorted(check.probes.items()):
         factor, share = _factor(p, check, runs)
         lines.append(f"  {alg} ({kind}, probed on {p.spec.task_id}): {p.seconds:.1f} s, "
@@ -371,6 +376,32 @@ def format_plan(name: str, runs: Sequence[PlannedRun], check: SpeedCheck, worker
         lines.append(f"estimated wall time on a {cores}-core Ray cluster (one core a run, "
                      f"longest first): {ray}")
     return "\n".join(lines)
+
+
+def _settings(settings: str) -> str:
+    """MOPPO settings (JSON) as ``k=v`` pairs, without the thread count (the same for all)."""
+    d = {k: v for k, v in json.loads(settings).items() if k != "torch_threads"}
+    return ", ".join(f"{k}={v}" for k, v in sorted(d.items()))
+
+
+def per_run_lines(runs: Sequence[PlannedRun], low: Sequence[float], high: Sequence[float]
+                  ) -> list[str]:
+    """The pending runs, longest first, one line per (column, task, estimate): which
+    preferences and seeds, and the one-core estimate of each (low – high)."""
+    groups: dict[tuple[str, str, float, float], list[PlannedRun]] = {}
+    for r, lo, hi in zip(runs, low, high, strict=True):
+        if not r.done:
+            groups.setdefault((r.label, r.spec.task_id, round(lo), round(hi)), []).append(r)
+    if not groups:
+        return ["no run left to train"]
+    lines = ["runs left, longest first (one core each; test episodes as in the check – at the "
+             "horizon):"]
+    for (label, task, lo, hi), rs in sorted(groups.items(), key=lambda g: (-g[0][3], g[0][:2])):
+        prefs = ",".join(dict.fromkeys(r.spec.preference for r in rs))
+        seeds = ",".join(map(str, sorted({r.spec.seed for r in rs})))
+        lines.append(f"  {label} {task} {prefs} seeds {seeds} ({len(rs)} run"
+                     f"{'s' if len(rs) > 1 else ''}): {_span(lo, hi)} each")
+    return lines
 
 
 def _span(low: float, high: float) -> str:

@@ -26,8 +26,8 @@ is :class:`~reproduce.store.RecordStore`'s, see :mod:`reproduce.store`. Both, an
   schedules them); results are returned in the grid's order.
 - **Progress.** A bar over the grid: runs done/total, training env steps done/total (the specs'
   budgets) and the time left, estimated from the env steps run so far, with each run in flight
-  and how far it is (its bar's count, from a progress file beside its checkpoint;
-  :mod:`reproduce.grid_progress`).
+  and how far it is (its bar's count, from a progress file beside its checkpoint in the cache
+  folder; :mod:`reproduce.grid_progress`).
 """
 
 from __future__ import annotations
@@ -39,7 +39,7 @@ import os
 import sys
 import time
 from collections import deque
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor
 from concurrent.futures import wait as wait_futures
 from typing import Any
@@ -50,6 +50,7 @@ from pbmorl.core.checkpoint import Checkpoint
 from pbmorl.core.interface import RunResult, RunStoppedError
 from pbmorl.core.progress import progress_reported_to
 from reproduce import registry
+from reproduce.checkpoint_cache import write_note
 from reproduce.grid_progress import GridProgress, ProgressFile, progress_path
 from reproduce.machine import machine_info
 from reproduce.store import RECORD_ROOT, RecordStore, RunSpec
@@ -102,7 +103,7 @@ def execute(spec: RunSpec, threads: int = 1, checkpoint: str | None = None,
             checkpoint_every_s: float | None = None) -> RunResult:
     """Run ``spec`` here with ``threads`` torch/BLAS threads (restored afterwards), no progress.
 
-    With ``checkpoint`` (a file path; the grid gives each run one beside its record) an
+    With ``checkpoint`` (a file path; the grid gives each run one in its checkpoint folder) an
     algorithm that declares ``checkpoints`` saves its state there every ``checkpoint_every_s``
     seconds (default :data:`CHECKPOINT_EVERY_S`, or the :data:`CHECKPOINT_ENV` variable) and a
     run that finds one resumes from it (:mod:`pbmorl.core.checkpoint`).
@@ -154,12 +155,18 @@ def _live_progress(checkpoint: str | None) -> Any:
 
 
 def _checkpoint(spec: RunSpec, path: str, every_s: float) -> Checkpoint:
-    """The run's checkpoint at ``path``, named by its spec; says so when it resumes."""
+    """The run's checkpoint at ``path``, named by its spec; says so when it resumes and where
+    its first save went."""
     def announce(message: str) -> None:
         print(f"{spec.label()}: {message}", file=sys.stderr, flush=True)
 
+    def saved(count: int) -> None:
+        if count == 1:
+            announce(f"checkpoint saved to {path} (every {every_s:g} s; an interrupted run "
+                     "resumes from it)")
+
     return Checkpoint(path, {"spec": spec.to_dict(), "hash": spec.spec_hash}, every_s,
-                      announce=announce)
+                      announce=announce, on_save=saved)
 
 
 # ---------------------------------------------------------------------------- executors
@@ -343,8 +350,9 @@ def _executor(kind: str, workers: int | None, address: str | None) -> Any:
 def run_grid(specs: Sequence[RunSpec], root: str | os.PathLike = RECORD_ROOT,
              executor: str = "local", workers: int | None = None, address: str | None = None,
              progress: bool = True, locked: str = "wait",
-             poll_s: float = 2.0, counts: dict[str, int] | None = None
-             ) -> list[RunResult | None]:
+             poll_s: float = 2.0, counts: dict[str, int] | None = None,
+             checkpoints: str | os.PathLike | None = None,
+             admit: Callable[[RunSpec], bool] | None = None) -> list[RunResult | None]:
     """Run every spec not yet stored under ``root``; return the results in spec order.
 
     Args:
@@ -359,6 +367,11 @@ def run_grid(specs: Sequence[RunSpec], root: str | os.PathLike = RECORD_ROOT,
         poll_s: seconds between checks on such specs.
         counts: if given, filled with ``loaded`` (runs loaded from valid records, including
             ones another driver finished meanwhile) and ``trained`` (runs run here).
+        checkpoints: the folder of the runs' in-run checkpoints (None: ``PBMORL_CHECKPOINTS``,
+            else the user's cache folder; :mod:`reproduce.checkpoint_cache`).
+        admit: asked for each missing run when a worker is free to start it: False leaves it
+            for a later part of the grid (its result is None; ``counts["deferred"]``), e.g.
+            a run whose estimate no longer fits before a deadline (``--within``).
 
     Returns:
         One result per spec (None for a spec skipped under ``locked="skip"``).
@@ -373,7 +386,7 @@ def run_grid(specs: Sequence[RunSpec], root: str | os.PathLike = RECORD_ROOT,
     unique = list(dict.fromkeys(specs))
     for s in unique:
         registry.check_run(s.algorithm, s.task_id, s.preference)
-    store = RecordStore(root)
+    store = RecordStore(root, checkpoints)
     results: dict[RunSpec, RunResult] = {}
     for s in unique:
         r = store.load(s)
@@ -385,28 +398,44 @@ def run_grid(specs: Sequence[RunSpec], root: str | os.PathLike = RECORD_ROOT,
     # workers than the grid's own order, where the long population runs would come last
     todo = sorted((s for s in unique if s not in results), key=lambda s: -s.total_env_steps)
     failures: list[tuple[RunSpec, BaseException]] = []
+    deferred: list[RunSpec] = []
     try:
         if todo:
             _run_todo(todo, store, results, failures, bar, executor, workers, address,
-                      locked, poll_s)
+                      locked, poll_s, _Admission(admit, deferred))
     finally:
         bar.bar.close()
         if counts is not None:
-            counts.update(loaded=bar.loaded, trained=bar.trained)
+            counts.update(loaded=bar.loaded, trained=bar.trained, deferred=len(deferred))
     if failures:
         raise GridError(failures)
     return [results.get(s) for s in specs]
 
 
+class _Admission:
+    """Whether a missing run may start now (``admit``; None: always); the runs refused are
+    appended to ``deferred``."""
+
+    def __init__(self, admit: Callable[[RunSpec], bool] | None, deferred: list[RunSpec]) -> None:
+        self.admit, self.deferred = admit, deferred
+
+    def __call__(self, spec: RunSpec) -> bool:
+        if self.admit is None or self.admit(spec):
+            return True
+        self.deferred.append(spec)
+        return False
+
+
 def _run_todo(todo: list[RunSpec], store: RecordStore, results: dict, failures: list,
               bar: GridProgress, executor: str, workers: int | None, address: str | None,
-              locked: str, poll_s: float) -> None:
+              locked: str, poll_s: float, admit: _Admission) -> None:
     """Run ``todo`` on a new executor, ending its workers however the grid stops."""
     ex = _executor(executor, workers, address)
     interrupted = True
     try:
         with _StopSignals(immediate=type(ex) is _InProcess) as stop:
-            _schedule(todo, store, ex, results, failures, bar, locked, poll_s, stop.check)
+            _schedule(todo, store, ex, results, failures, bar, locked, poll_s, stop.check,
+                      admit)
         interrupted = False
     except GridStopped:
         raise
@@ -419,7 +448,8 @@ def _run_todo(todo: list[RunSpec], store: RecordStore, results: dict, failures: 
 
 def _schedule(todo: list[RunSpec], store: RecordStore, ex: Any, results: dict, failures: list,
               bar: GridProgress, locked: str, poll_s: float,
-              check: Any = lambda: None) -> None:
+              check: Any = lambda: None, admit: Callable[[RunSpec], bool] = lambda _: True
+              ) -> None:
     pending, waiting = deque(todo), []
     inflight: dict[Any, RunSpec] = {}
     try:
@@ -430,6 +460,8 @@ def _schedule(todo: list[RunSpec], store: RecordStore, ex: Any, results: dict, f
                 if (r := store.load(s, warn=False)) is not None:  # finished meanwhile elsewhere
                     results[s] = r
                     bar.done(s, ran=False)
+                elif not admit(s):  # left for a later part of the grid
+                    continue
                 elif not store.lock(s):
                     if locked == "wait":
                         waiting.append(s)
@@ -439,6 +471,8 @@ def _schedule(todo: list[RunSpec], store: RecordStore, ex: Any, results: dict, f
                     bar.done(s, ran=False)
                 else:
                     try:
+                        if registry.algorithm_class(s.algorithm).checkpoints:
+                            write_note(store.checkpoint_path(s), s, store.root)
                         inflight[ex.submit(s, store.checkpoint_path(s))] = s
                     except BaseException:
                         store.unlock(s)

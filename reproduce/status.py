@@ -6,8 +6,11 @@ For each budget folder under ``--runs`` (default ``results/runs``): how many rec
 finished, and each run that is not: **running** (a live process holds its lock; its fraction
 from the progress file its bar writes, :mod:`reproduce.grid_progress`), **interrupted** (a
 checkpoint and no live lock: rerunning its grid resumes it from there), or **stale lock** (a
-lock whose process is gone and no checkpoint: it starts afresh). It reads file names, locks
-and progress files only; it never unpickles a checkpoint.
+lock whose process is gone and no checkpoint: it starts afresh). Checkpoints and progress files
+are read from the checkpoint folder (``--checkpoints``, default ``$PBMORL_CHECKPOINTS`` or the
+user's cache; :mod:`reproduce.checkpoint_cache`), so a run cut off in another clone or session
+shows here too, with the commit whose code resumes it. It reads file names, locks, notes and
+progress files only; it never unpickles a checkpoint.
 
 Records are read too: one the grid would refuse and rerun (torn, or edited so that its content
 no longer matches its checksum) is counted and listed apart as **invalid**, with the grid's
@@ -23,6 +26,7 @@ import time
 from collections.abc import Sequence
 from dataclasses import dataclass
 
+from reproduce.checkpoint_cache import read_note
 from reproduce.grid_progress import progress_path, read_fraction, seconds_left
 from reproduce.record_check import record_problem
 from reproduce.store import RECORD_ROOT, RecordStore
@@ -35,8 +39,9 @@ class RunFiles:
     """One run's files under a record folder: ``name`` (budget/algorithm/task/stem), its state
     (``finished``, ``invalid``: see ``problem``, ``running``, ``interrupted`` or
     ``stale lock``), the fraction its progress
-    file gives and (running) its seconds left at its speed so far, and its checkpoint's age in
-    seconds and size in bytes (each None where unknown)."""
+    file gives and (running) its seconds left at its speed so far, its checkpoint's age in
+    seconds and size in bytes, and the git commit of the code that wrote it (from its note;
+    each None where unknown)."""
 
     budget: str
     name: str
@@ -45,23 +50,34 @@ class RunFiles:
     left_s: float | None = None
     checkpoint_age_s: float | None = None
     checkpoint_bytes: int | None = None
+    commit: str | None = None
     problem: str | None = None  # why an invalid record is refused
 
 
-def scan(root: str) -> list[RunFiles]:
-    """Every run with a record, a lock or a checkpoint under ``root``, sorted by name."""
-    store, out = RecordStore(root), []
-    stems: set[str] = set()
-    for folder, _, files in os.walk(root):
+def _stems(folder_root: str, suffixes: tuple[str, ...]) -> set[str]:
+    """Paths relative to ``folder_root`` of its files with one of ``suffixes``, less it."""
+    out = set()
+    for folder, _, files in os.walk(folder_root):
         for f in files:
-            for suffix in (".json.lock", ".json", ".ckpt"):
+            for suffix in suffixes:
                 if f.endswith(suffix) and not f.startswith("."):
-                    stems.add(os.path.join(folder, f[: -len(suffix)]))
+                    out.add(os.path.relpath(os.path.join(folder, f[: -len(suffix)]), folder_root))
+    return out
+
+
+def scan(root: str, checkpoints: str | None = None) -> list[RunFiles]:
+    """Every run with a record or a lock under ``root``, or a checkpoint in the checkpoint
+    folder (``checkpoints``; None: :func:`reproduce.checkpoint_cache.checkpoint_root`), sorted
+    by name."""
+    store, out = RecordStore(root, checkpoints), []
+    rels = _stems(root, (".json.lock", ".json"))
+    if os.path.isdir(store.checkpoints):
+        rels |= _stems(store.checkpoints, (".ckpt",))
     now = time.time()
-    for stem in sorted(stems):
-        rel = os.path.relpath(stem, root)
+    for rel in sorted(rels):
+        stem = os.path.join(root, rel)
         budget = rel.split(os.sep, 1)[0]
-        ckpt = stem + ".ckpt"
+        ckpt = os.path.join(store.checkpoints, rel + ".ckpt")
         age = size = None
         if os.path.exists(ckpt):
             age, size = now - os.path.getmtime(ckpt), os.path.getsize(ckpt)
@@ -79,7 +95,9 @@ def scan(root: str) -> list[RunFiles]:
             continue
         progress = progress_path(ckpt)
         left = seconds_left(progress) if state == "running" else None
+        note = read_note(ckpt) if age is not None else None
         out.append(RunFiles(budget, rel, state, read_fraction(progress), left, age, size,
+                            (note or {}).get("commit"),
                             problem=problem))
     return out
 
@@ -111,6 +129,11 @@ def report(runs: Sequence[RunFiles], budgets: Sequence[str] | None = None) -> st
             if r.checkpoint_age_s is not None:
                 bits.append(f"checkpoint {r.checkpoint_bytes / 1e6:.0f} MB, saved "
                             f"{_age(r.checkpoint_age_s)}")
+            if r.state == "interrupted" and r.commit:
+                base = r.commit.split("+")[0][:12]
+                bits.append(f"resumes with the code of commit {base}" + (
+                    " and its uncommitted changes" if r.commit.endswith("+dirty")
+                    else f" (e.g. in `git worktree add DIR {base}`)"))
             lines.append(f"  {r.state:<11} {r.name.split(os.sep, 1)[1]}: {'; '.join(bits)}")
     return "\n".join(lines) if lines else "no runs"
 
@@ -119,12 +142,15 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m reproduce.status",
                                      description=__doc__.split("\n\n")[0])
     parser.add_argument("--runs", default=RECORD_ROOT, help="the record folder")
+    parser.add_argument("--checkpoints", default=None, metavar="DIR",
+                        help="the checkpoint folder (default: $PBMORL_CHECKPOINTS, else "
+                             "~/.cache/pbmorl-suite/checkpoints)")
     parser.add_argument("--budget", nargs="+", default=None, metavar="NAME",
                         help="only these budget folders (e.g. go2-walk small-equal-compute)")
     args = parser.parse_args(argv)
     if not os.path.isdir(args.runs):
         parser.error(f"--runs {args.runs}: no such folder")
-    print(report(scan(args.runs), args.budget))
+    print(report(scan(args.runs, args.checkpoints), args.budget))
     return 0
 
 

@@ -30,6 +30,9 @@ it was made on in ``extra["machine"]`` (:mod:`reproduce.machine`; not part of it
   ``ep<i>/objectives`` and its policy's arrays as ``ep<i>/<key>``. A run that kept none leaves no
   such file (a stale one is removed). Policies are optional: :meth:`RecordStore.load` never reads
   them; :func:`load_policies` and :meth:`RecordStore.load_policies` do.
+- **Checkpoints.** A run's in-run checkpoint is not beside its record but in a cache folder
+  outside the work tree (:mod:`reproduce.checkpoint_cache`), so it outlives a work tree laid anew;
+  :meth:`RecordStore.save` removes it (and its progress file and note) with the record written.
 """
 
 from __future__ import annotations
@@ -48,6 +51,7 @@ from typing import Any
 from pbmorl.core.atomic import atomic_write
 from pbmorl.core.interface import RESULT_FORMAT, RunResult
 from reproduce.budgets import check_protocol, folder_name, protocol_budget
+from reproduce.checkpoint_cache import checkpoint_file, checkpoint_root, note_path
 from reproduce.policy_files import (
     POLICIES_FORMAT,
     StoredPolicies,
@@ -183,19 +187,23 @@ def _pid_alive(pid: int) -> bool:
 
 
 class RecordStore:
-    """Records under ``root``: validated loads, atomic saves, exclusive per-record locks."""
+    """Records under ``root``: validated loads, atomic saves, exclusive per-record locks; the
+    runs' in-run checkpoints under ``checkpoints`` (None: the cache folder of
+    :func:`reproduce.checkpoint_cache.checkpoint_root`, outside the work tree)."""
 
-    def __init__(self, root: str | os.PathLike = RECORD_ROOT) -> None:
+    def __init__(self, root: str | os.PathLike = RECORD_ROOT,
+                 checkpoints: str | os.PathLike | None = None) -> None:
         self.root = os.fspath(root)
+        self.checkpoints = checkpoint_root(checkpoints)
         self.host, self.pid = socket.gethostname(), os.getpid()
 
     def path(self, spec: RunSpec) -> str:
         return spec.record_path(self.root)
 
     def checkpoint_path(self, spec: RunSpec) -> str:
-        """Where ``spec``'s in-run checkpoint lives while it runs: beside its record, ``.ckpt``
-        for ``.json`` (git-ignored; :mod:`pbmorl.core.checkpoint`)."""
-        return self.path(spec)[: -len(".json")] + ".ckpt"
+        """Where ``spec``'s in-run checkpoint lives while it runs: in the checkpoint folder,
+        named like its record (:func:`reproduce.checkpoint_cache.checkpoint_file`)."""
+        return checkpoint_file(self.checkpoints, spec)
 
     @staticmethod
     def problem(spec: RunSpec, record: dict[str, Any]) -> str | None:
@@ -273,7 +281,8 @@ class RecordStore:
         self._save_policies(spec, result, record["checksum"])
         atomic_write(path, lambda fh: fh.write(json.dumps(record)),
                      tmp=os.path.join(folder, f".{name}.tmp-{self.host}-{self.pid}"))
-        for done_with in (self.checkpoint_path(spec), self.checkpoint_path(spec) + ".progress"):
+        ckpt = self.checkpoint_path(spec)
+        for done_with in (ckpt, ckpt + ".progress", note_path(ckpt)):
             with _ignore_missing():  # the run is finished: its checkpoint has served
                 os.unlink(done_with)
 

@@ -41,7 +41,7 @@ def replication_block(results: str) -> list[str]:
     """Per protocol and table: PBMORL's wins, losses and level rows against each peer, ours and
     the paper's, from the ``_signs.csv`` files of the ``small`` budget's folders; one line
     naming the commands of those not run yet."""
-    lines, missing = [], []
+    lines, missing, progress = [], [], []
     budget = get_budget(REPLICATION_BUDGET)
     for protocol in PROTOCOLS:
         folder = folder_name(budget.name, protocol)
@@ -50,6 +50,7 @@ def replication_block(results: str) -> list[str]:
             if not os.path.exists(path):
                 flag = "" if protocol == "paper" else f" --protocol {protocol}"
                 missing.append(f"`python -m reproduce.{table} --budget {budget.name}{flag}`")
+                progress += _progress_line(results, folder, table, protocol)
                 continue
             signs = pd.read_csv(path)
             seeds = int(signs[["seeds_reference", "seeds_peer"]].min().min()) if len(
@@ -62,9 +63,27 @@ def replication_block(results: str) -> list[str]:
                       *sign_summary(signs), ""]
     if missing:
         lines.append(f"**PBMORL against its peers (Tables 6 and 7, `{budget.name}` budget, "
-                     f"{budget.seeds} seeds)**: not run yet on the current code: "
+                     f"{budget.seeds} seeds)**: not complete on the current code: "
                      f"{', '.join(missing)}.")
+        if progress:
+            lines += ["", *progress]
     return lines[:-1] if lines and lines[-1] == "" else lines
+
+
+def _progress_line(results: str, folder: str, table: str, protocol: str) -> list[str]:
+    """The progress of a table's partial grid (``partial/<table>_progress.csv``, written by
+    :func:`reproduce.cli.write_progress`), as one list item; none where it has no partial
+    table."""
+    path = os.path.join(results, folder, "partial", f"{table}_progress.csv")
+    if not os.path.exists(path):
+        return []
+    p = pd.read_csv(path, keep_default_na=False).iloc[0]
+    rel = os.path.relpath(os.path.join(results, folder, "partial", f"{table}.md"),
+                          os.path.dirname(results) or ".")
+    what = f", {p.selection}" if p.selection else ""
+    return [f"- Progress: [Table {table[5:]} at `{p.budget}`]({rel}), "
+            f"{protocol_summary(protocol).split(':')[0]}: {int(p.runs_done)} of "
+            f"{int(p.runs_total)} runs of seeds {p.seeds} finished{what}."]
 
 
 def _go2_source(results: str) -> tuple[str, bool] | None:

@@ -194,3 +194,47 @@ def test_every_algorithm_is_probed_even_when_the_time_box_is_spent(tmp_path):
     runs = plan_runs(items, str(tmp_path))
     check = plan_mod.speed_check(runs, seconds=0.0)
     assert {a for a, _ in check.probes} == {r.spec.algorithm for r in runs}
+
+
+def _swimmer_mompo(tmp_path):
+    budget = get_budget("small")
+    items = [i for i in _items(table6.EXPERIMENT, budget)
+             if i[1].algorithm == "MOMPO" and i[1].task_id == "MO-Swimmer-v2"]
+    runs = plan_runs(items, str(tmp_path))
+    check = SpeedCheck()
+    for r in runs + [PlannedRun(r.label, r.probe, r.probe) for r in runs]:
+        key = plan_mod._key(r.spec, runs)
+        check.speeds[key] = _speed(r.spec.task_id, key[2], 1000.0, 500.0, 1.0, 1.0)
+    return runs, check
+
+
+def test_each_speed_line_says_whose_settings_it_measured(tmp_path):
+    """The run's settings and the smoke probe's are two MOPPO lines with the same task and K:
+    each says which it is and its settings (issue 35: two lines nothing told apart)."""
+    runs, check = _swimmer_mompo(tmp_path)
+    text = plan_mod.format_plan("table6", runs, check, workers=2)
+    lines = [ln for ln in text.splitlines() if ln.startswith("  MOPPO MO-Swimmer-v2, K = 1")]
+    run_moppo = runs[0].spec.config["moppo"]
+    probe_moppo = runs[0].probe.config["moppo"]
+    assert run_moppo != probe_moppo and len(lines) == 2
+    assert sum("(the grid's runs: " in ln for ln in lines) == 1
+    assert sum("(the smoke probes: " in ln for ln in lines) == 1
+    grid_line = next(ln for ln in lines if "the grid's runs" in ln)
+    assert f"num_steps={run_moppo['num_steps']}" in grid_line
+
+
+def test_runs_left_are_listed_longest_first_grouped_by_estimate(tmp_path):
+    runs, _ = _swimmer_mompo(tmp_path)  # MOMPO on Swimmer: f1 and f2, seeds 0..4
+    runs[0] = PlannedRun(runs[0].label, runs[0].spec, runs[0].probe, done=True)
+    low = [3600.0 if r.spec.preference == "f2" else 60.0 for r in runs]
+    high = [7200.0 if r.spec.preference == "f2" else 90.0 for r in runs]
+    lines = plan_mod.per_run_lines(runs, low, high)
+    f1_seeds = sorted(r.spec.seed for r in runs if r.spec.preference == "f1" and not r.done)
+    f2_seeds = sorted(r.spec.seed for r in runs if r.spec.preference == "f2" and not r.done)
+    assert lines[1] == (f"  MOMPO MO-Swimmer-v2 f2 seeds {','.join(map(str, f2_seeds))} "
+                        f"({len(f2_seeds)} runs): 1:00:00 – 2:00:00 each")
+    assert lines[2] == (f"  MOMPO MO-Swimmer-v2 f1 seeds {','.join(map(str, f1_seeds))} "
+                        f"({len(f1_seeds)} runs): 0:01:00 – 0:01:30 each")
+    assert len(lines) == 3
+    done = [PlannedRun(r.label, r.spec, r.probe, done=True) for r in runs]
+    assert plan_mod.per_run_lines(done, low, high) == ["no run left to train"]

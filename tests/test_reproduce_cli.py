@@ -127,6 +127,8 @@ def test_no_run_tabulates_finished_records_only(uninterrupted, monkeypatch, tmp_
     assert table7.main(args) == 0
     md = (tmp_path / "out" / "partial" / "table7.md").read_text()
     assert "**Partial**: 2 of 4 runs" in md
+    progress = pd.read_csv(tmp_path / "out" / "partial" / "table7_progress.csv").iloc[0]
+    assert (progress.runs_done, progress.runs_total, str(progress.seeds)) == (2, 4, "0")
     full = pd.read_csv(uninterrupted / "out_a" / "partial" / "table7.csv")
     part = pd.read_csv(tmp_path / "out" / "partial" / "table7.csv")
     keys = ["task", "preferred_objective", "algorithm", "metric"]
@@ -171,3 +173,76 @@ def test_a_complete_grid_supersedes_its_partial_table(uninterrupted, monkeypatch
     assert cli.table_main(swimmer, common) == 0
     assert sorted(os.listdir(out / "partial")) == ["fig7.pdf", "fig7.png"]
     assert (out / "table7.md").exists() and "**Partial**" not in (out / "table7.md").read_text()
+
+
+def _copy_records(src, dst, keep) -> None:
+    for path in glob.glob(str(src / "smoke" / "*" / "*" / "*.json")):
+        if keep(path):
+            target = dst / os.path.relpath(path, src)
+            target.parent.mkdir(parents=True, exist_ok=True)
+            target.write_bytes(open(path, "rb").read())
+
+
+def test_one_row_and_some_columns_train_only_those(uninterrupted, monkeypatch, tmp_path):
+    """--preferences picks a task's row, --columns what trains: the other columns' records are
+    tabulated beside it, a missing one stays missing (nothing else runs), outputs go to partial/."""
+    import reproduce.runner as runner
+    runs = tmp_path / "runs"
+    _copy_records(uninterrupted / "runs_a", runs, keep=lambda p: f"{os.sep}RA{os.sep}" not in p)
+    ran, real = [], runner.execute
+
+    def execute(spec, **kw):
+        ran.append(spec)
+        return real(spec, **kw)
+    monkeypatch.setattr(runner, "execute", execute)
+    args = [*ARGS, "--runs", str(runs), "--out", str(tmp_path / "out"), "--preferences", "f2"]
+    assert table7.main([*args, "--columns", "PGMORL"]) == 0
+    assert ran == []  # PGMORL's record is there; RA's is missing but not selected
+    t = pd.read_csv(tmp_path / "out" / "partial" / "table7.csv")
+    assert set(t.preferred_objective) == {"f2"} and set(t.algorithm) == {"PBMORL", "PGMORL"}
+    md = (tmp_path / "out" / "partial" / "table7.md").read_text()
+    assert "--preferences f2, --columns PGMORL trained" in md and "**Partial**: 2 of 3 runs" in md
+    assert table7.main([*args, "--columns", "RA"]) == 0
+    assert [(s.algorithm, s.preference) for s in ran] == [("RA", "none")]
+    t = pd.read_csv(tmp_path / "out" / "partial" / "table7.csv")
+    assert set(t.algorithm) == {"PBMORL", "PGMORL", "RA"} and set(t.preferred_objective) == {"f2"}
+    assert not (tmp_path / "out" / "table7.csv").exists()  # never over the whole grid's
+
+
+@pytest.mark.parametrize("bad, says", [
+    (["--preferences", "f4"], "has no preference(s) f4; its preferences: f1, f2, f3"),
+    (["--columns", "PBMORL", "RAA"], "has no column(s) RAA; its columns: PBMORL, PGMORL, RA, MOIA"),
+])
+def test_a_bad_row_or_column_is_an_error_naming_the_choices(bad, says, capsys):
+    with pytest.raises(SystemExit):
+        table7.main(["--budget", "smoke", *bad])
+    assert says in capsys.readouterr().err
+
+
+def test_within_trains_only_the_runs_whose_estimate_fits(uninterrupted, monkeypatch, tmp_path,
+                                                         capsys):
+    """--within H starts a missing run only while its estimate (the plan's high figure) ends
+    within H hours; the others are left for a later call, which the output says."""
+    from reproduce.plan import SpeedCheck
+    runs = tmp_path / "runs"
+    _copy_records(uninterrupted / "runs_a", runs,
+                  keep=lambda p: f"{os.sep}RA{os.sep}" not in p and "PGMORL" not in p)
+    monkeypatch.setattr(cli, "speed_check", lambda planned: SpeedCheck())
+    hours = {"RA": 10.0, "PGMORL": 0.0001}
+    monkeypatch.setattr(cli, "estimate_s", lambda r, check, planned, full_eval=False:
+                        3600.0 * hours.get(r.spec.algorithm, 0.0))
+    args = [*ARGS, "--runs", str(runs), "--out", str(tmp_path / "out"), "--within", "1"]
+    assert table7.main(args) == 0
+    out = capsys.readouterr().out
+    assert "1 of 2 missing runs fit on their own" in out
+    assert "4 runs: 1 trained, 2 loaded from records" in out
+    assert "1 runs left for a later part" in out
+    assert glob.glob(str(runs / "smoke" / "PGMORL" / "*" / "*.json"))
+    assert not glob.glob(str(runs / "smoke" / "RA" / "*" / "*.json"))
+
+
+def test_within_is_refused_with_plan_or_a_bad_number(capsys):
+    for bad in (["--within", "0"], ["--within", "2", "--plan"]):
+        with pytest.raises(SystemExit):
+            table7.main(["--budget", "smoke", *bad])
+    assert "--within" in capsys.readouterr().err

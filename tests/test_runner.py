@@ -348,3 +348,21 @@ def test_pool_workers_keep_to_their_share():
         pool.close(False)
     half = len(cpus) // 2
     assert all(len(s) in (half, len(cpus) - half) and s <= set(cpus) for s in seen)
+
+
+def test_a_run_not_admitted_is_left_for_a_later_part(tmp_path):
+    """``admit`` False: the run does not start, its result is None and it is counted as
+    deferred; the admitted one runs and is stored."""
+    from reproduce.runner import RecordStore, RunSpec, run_grid
+    tiny = {"num_envs": 2, "num_steps": 64, "num_minibatches": 4, "update_epochs": 2,
+            "torch_threads": 1}
+    a, b = (RunSpec("MOMPO", "MO-Swimmer-v2", "f1", seed, "smoke", 64 * 2 * 2, {"moppo": tiny})
+            for seed in (0, 1))
+    counts: dict[str, int] = {}
+    results = run_grid([a, b], tmp_path, workers=1, progress=False, counts=counts,
+                       admit=lambda s: s.seed == 0)
+    assert results[0] is not None and results[1] is None
+    assert counts == {"loaded": 0, "trained": 1, "deferred": 1}
+    store = RecordStore(tmp_path)
+    assert store.load(a) is not None and not os.path.exists(store.path(b))
+    assert not os.path.exists(store.path(b) + ".lock")

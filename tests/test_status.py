@@ -25,22 +25,37 @@ def _lock(path, pid):
 
 
 def test_each_run_gets_its_state(tmp_path):
-    base = tmp_path / "go2-walk" / "PBMORL" / "Go2-v0"
+    records, cache = tmp_path / "runs", tmp_path / "cache"  # checkpoints outside the tree
+    base = records / "go2-walk" / "PBMORL" / "Go2-v0"
+    kept = cache / "go2-walk" / "PBMORL" / "Go2-v0"
     _touch(str(base / "high_s0_a.json"))  # finished
     _lock(str(base / "moderate_s0_a.json.lock"), os.getpid())  # a live holder: running
-    _touch(str(base / "moderate_s0_a.ckpt"), "x" * 2_000_000)
-    _touch(str(base / "moderate_s0_a.ckpt.progress"), json.dumps(
+    _touch(str(kept / "moderate_s0_a.ckpt"), "x" * 2_000_000)
+    _touch(str(kept / "moderate_s0_a.ckpt.progress"), json.dumps(
         {"done": 3, "total": 4, "time": 7200.0, "first_done": 1, "first_time": 0.0}))
     dead = subprocess.run([sys.executable, "-c", "import os; print(os.getpid())"],
                           capture_output=True, text=True, check=True)
     _lock(str(base / "stationary_s0_a.json.lock"), int(dead.stdout))  # its process is gone
-    _touch(str(base / "stationary_s0_a.ckpt"))  # interrupted: resumes from here
-    _lock(str(tmp_path / "smoke" / "RA" / "MO-Swimmer-v2" / "none_s1_b.json.lock"),
+    _touch(str(kept / "stationary_s0_a.ckpt"))  # interrupted: resumes from here
+    _touch(str(kept / "stationary_s0_a.ckpt.json"), json.dumps({"commit": "ab" * 20}))
+    # cut off in another clone's session: only its checkpoint is left, in the cache
+    _touch(str(kept / "high_s1_a.ckpt"))
+    _touch(str(kept / "high_s1_a.ckpt.json"), json.dumps({"commit": "cd" * 20 + "+dirty"}))
+    _lock(str(records / "smoke" / "RA" / "MO-Swimmer-v2" / "none_s1_b.json.lock"),
           int(dead.stdout))  # no checkpoint: starts afresh
-    runs = {r.name.rsplit(os.sep, 1)[1]: r for r in status.scan(str(tmp_path))}
+    _touch(str(base / "low_s0_a.ckpt"))  # beside a record: not where checkpoints live
+    runs = {r.name.rsplit(os.sep, 1)[1]: r for r in status.scan(str(records), str(cache))}
     assert {k: r.state for k, r in runs.items()} == {
         "high_s0_a": "finished", "moderate_s0_a": "running",
-        "stationary_s0_a": "interrupted", "none_s1_b": "stale lock"}
+        "stationary_s0_a": "interrupted", "high_s1_a": "interrupted",
+        "none_s1_b": "stale lock"}
+    text = status.report(list(runs.values()))
+    assert "stationary_s0_a: progress unknown; checkpoint 0 MB, saved 0 min ago; resumes " \
+           "with the code of commit abababababab (e.g. in `git worktree add DIR " \
+           "abababababab`)" in text
+    assert "high_s1_a: progress unknown; checkpoint 0 MB, saved 0 min ago; resumes with " \
+           "the code of commit cdcdcdcdcdcd and its uncommitted changes" in text
+    del runs["high_s1_a"]
     assert runs["moderate_s0_a"].fraction == 0.75
     assert runs["moderate_s0_a"].checkpoint_bytes == 2_000_000
     text = status.report(list(runs.values()))

@@ -98,3 +98,17 @@ def test_missing_markers_and_check_mode(tmp_path, capsys):
     assert verdict.main([*args, "--check"]) == 0
     readme.write_text("nothing\n")
     assert verdict.main(args) == 2 and "no '<!-- verdict:" in capsys.readouterr().err
+
+
+def test_a_partial_grid_gets_a_progress_line_from_its_progress_file(tmp_path):
+    results = tmp_path / "results"
+    part = results / "small" / "partial"
+    part.mkdir(parents=True)
+    pd.DataFrame([{"table": "table6", "budget": "small", "protocol": "paper", "seeds": "0-2",
+                   "selection": "3 of the budget's 5 seeds", "runs_done": 12,
+                   "runs_total": 270}]).to_csv(part / "table6_progress.csv", index=False)
+    lines = verdict.replication_block(str(results))
+    assert lines[-1] == ("- Progress: [Table 6 at `small`](results/small/partial/table6.md), "
+                         "protocol paper: 12 of 270 runs of seeds 0-2 finished, 3 of the "
+                         "budget's 5 seeds.")
+    assert sum(ln.startswith("- Progress") for ln in lines) == 1  # table 7 has no partial grid

@@ -14,8 +14,8 @@ A checkpoint is refused (and the run starts afresh, with a warning) when it was 
 another run (algorithm, task, seed, budget, config) or by other code: the identity includes a
 fingerprint of the suite's source files, so a resumed record never mixes two code versions.
 
-Checkpoints are pickles: load only your own (the runner keeps them beside the records, git-ignored,
-and removes each one when its record is written).
+Checkpoints are pickles: load only your own (the runner keeps them in a cache folder outside the
+work tree, :mod:`reproduce.checkpoint_cache`, and removes each one when its record is written).
 """
 
 from __future__ import annotations
@@ -59,10 +59,13 @@ class Checkpoint:
             written for another identity, or by other code, is not loaded.
         every_s: seconds between saves (0: after every unit of work, for tests).
         announce: called with a line when :meth:`load` resumes (e.g. print it).
+        on_save: called after each save with the number of saves so far (e.g. to say where the
+            first one went).
     """
 
     def __init__(self, path: str | os.PathLike, identity: Any, every_s: float = 300.0,
-                 announce: Callable[[str], None] | None = None) -> None:
+                 announce: Callable[[str], None] | None = None,
+                 on_save: Callable[[int], None] | None = None) -> None:
         if every_s < 0:
             raise ValueError(f"every_s must be >= 0, got {every_s}")
         self.path = os.fspath(path)
@@ -71,6 +74,7 @@ class Checkpoint:
         self._last = time.monotonic()
         self.saves = 0
         self.announce = announce
+        self.on_save = on_save
 
     def load(self) -> Any | None:
         """The saved state, or None (no file, or one of another run or code version)."""
@@ -105,6 +109,8 @@ class Checkpoint:
         atomic_write(self.path, lambda fh: pickle.dump(payload, fh, protocol=5), binary=True)
         self._last = time.monotonic()
         self.saves += 1
+        if self.on_save is not None:
+            self.on_save(self.saves)
 
     def maybe_save(self, state: Any) -> bool:
         """Save when :meth:`due`; returns whether it saved."""
