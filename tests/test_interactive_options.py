@@ -45,13 +45,16 @@ def test_bad_config_is_one_line_naming_the_field(tmp_path, capsys, config, words
     assert not session.exists()
 
 
-@pytest.mark.parametrize("budget", [2000, 200000])
+@pytest.mark.parametrize("budget, why", [
+    (2000, ("smaller than one rollout",)),  # 6 tasks × 4 copies × 2,048 steps = 49,152
+    (200000, ("leaves no round", "queries")),
+])
 def test_budget_pbmorl_cannot_spend_is_refused_before_anything_is_written(tmp_path, capsys,
-                                                                         budget):
+                                                                         budget, why):
     session = tmp_path / "s"
     line = _refused(capsys, ["--task", "MO-Swimmer-v2", "--budget", str(budget),
                              "--session", str(session)])
-    assert f"--budget {budget}" in line and ("leaves no round" in line or "queries" in line)
+    assert f"--budget {budget}" in line and any(w in line for w in why), line
     assert not session.exists()  # a new session: no folder, no run.json
     session.mkdir()
     (session / "notes.txt").write_text("mine")
