@@ -91,10 +91,15 @@ class Experiment:
     preference_kinds: tuple[str, ...] = ("f",)
     preference_filter: tuple[str, ...] | None = None
 
-    def preferences(self, task_id: str) -> list[str]:
-        """The preferences (rows) of ``task_id``: f1..fm (and fz1..fzm), less any filtered out."""
+    def all_preferences(self, task_id: str) -> list[str]:
+        """Every preference (row) of ``task_id``: f1..fm (and fz1..fzm), the filter aside."""
         m = envs.task_spec(task_id).n_obj
-        prefs = [f"{kind}{i + 1}" for kind in self.preference_kinds for i in range(m)]
+        return [f"{kind}{i + 1}" for kind in self.preference_kinds for i in range(m)]
+
+    def preferences(self, task_id: str) -> list[str]:
+        """The preferences (rows) of ``task_id`` this experiment runs: all, less any filtered
+        out (``preference_filter``)."""
+        prefs = self.all_preferences(task_id)
         if self.preference_filter is None:
             return prefs
         return [p for p in prefs if p in self.preference_filter]
@@ -110,8 +115,7 @@ class Experiment:
         """
         out = self
         if preferences is not None:
-            known = sorted({p for t in self.tasks for p in replace(
-                self, preference_filter=None).preferences(t)})
+            known = sorted({p for t in self.tasks for p in self.all_preferences(t)})
             unknown = sorted(set(preferences) - set(known))
             if unknown or not preferences:
                 raise ValueError(f"{self.name} has no preference(s) {', '.join(unknown)}; its "
