@@ -204,6 +204,16 @@ def main(argv: Sequence[str] | None = None) -> int:
                       help="rollout length per copy (default: the task's PGMORL setting)")
     p_mo.add_argument("--no-sb3", action="store_true", help="skip the SB3 comparison")
     p_mo.add_argument("--output", default=None, help="also write the JSON lines to this file")
+    p_wh = sub.add_parser("whole", help="one MOPPO population run on the whole machine "
+                          "(--whole-machine) against the same run on one core")
+    p_wh.add_argument("--tasks", nargs="+", default=["MO-Hopper-v2"], metavar="TASK")
+    p_wh.add_argument("--iterations", type=int, default=3, help="timed training iterations")
+    p_wh.add_argument("--repeats", type=int, default=3,
+                      help="interleaved (one core, whole machine) pairs; medians kept")
+    p_wh.add_argument("--slots", type=int, default=6, help="K, the run's slots (default 6)")
+    p_wh.add_argument("--num-steps", type=int, default=None,
+                      help="rollout length per copy (default: the task's PGMORL setting)")
+    p_wh.add_argument("--output", default=None, help="also write the JSON lines to this file")
     p_gp = sub.add_parser("gp", help="preference GP fit + predict, ours vs BoTorch")
     p_gp.add_argument("--repeats", type=int, default=20)
     p_gp.add_argument("--output", default=None, help="also write the JSON line to this file")
@@ -221,6 +231,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     numeric = {"envs": ("num_envs", "steps", "threads", "repeats"),
                "moppo": ("iterations", "threads", "torch_threads", "update_threads", "repeats",
                          "num_steps"),
+               "whole": ("iterations", "repeats", "slots", "num_steps"),
                "gp": ("repeats",), "plan": ("workers",)}[args.what]
     for name in numeric:
         if getattr(args, name) is not None and getattr(args, name) < 1:
@@ -232,6 +243,11 @@ def main(argv: Sequence[str] | None = None) -> int:
                "machine": platform.machine(), "command": command}
     if args.what == "envs":
         records = bench_envs(args.tasks, args.num_envs, args.steps, args.threads, args.repeats)
+    elif args.what == "whole":
+        from reproduce.bench_whole import bench_whole
+
+        records = bench_whole(args.tasks, args.iterations, args.repeats, args.slots,
+                              args.num_steps)
     elif args.what == "gp":
         from reproduce.bench_gp import bench_gp
 

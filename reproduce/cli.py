@@ -112,6 +112,11 @@ def add_grid_arguments(parser: argparse.ArgumentParser, seeds_help: str, only_he
                         help="train one part of the grid: start only runs whose --plan "
                              "estimate (test episodes at the horizon) ends within HOURS from "
                              "now, longest first; the rest are left for a later call")
+    parser.add_argument("--whole-machine", action="store_true",
+                        help="one run at a time in this process on every usable CPU (physics "
+                             "threads and MOPPO's update in two threads; the same records): "
+                             "for runs too long for one core. --plan and --within then "
+                             "estimate runs at that speed")
     parser.add_argument("--cores", type=int, default=None, metavar="N",
                         help="with --plan: also estimate the wall time on an N-core Ray cluster")
     parser.add_argument("--no-run", action="store_true",
@@ -128,6 +133,9 @@ def parse_checked(parser: argparse.ArgumentParser, argv: Sequence[str] | None
         parser.error("--seeds must be >= 1")
     if args.workers is not None and args.workers < 1:
         parser.error("--workers must be >= 1")
+    if args.whole_machine and (args.executor != "local" or (args.workers or 1) != 1):
+        parser.error("--whole-machine runs one run at a time in this process: it does not go "
+                     "with --executor ray or --workers above 1")
     if args.cores is not None and args.cores < 1:
         parser.error(f"--cores must be >= 1 (the Ray cluster's cores), got {args.cores}")
     if args.cores is not None and not args.plan:
@@ -235,8 +243,8 @@ def show_plan(name: str, planned: Sequence[PlannedRun], args: argparse.Namespace
     if not args.plan:
         print(brief(name, planned), flush=True)
         return False
-    check = speed_check(planned)
-    workers = args.workers or default_threads()
+    check = speed_check(planned, whole_machine=args.whole_machine)
+    workers = 1 if args.whole_machine else args.workers or default_threads()
     print(format_plan(name, planned, check, workers, args.cores), flush=True)
     return True
 
@@ -248,7 +256,7 @@ def within_admission(planned: Sequence[PlannedRun], args: argparse.Namespace
     hours of now; None without it. Prints what fits at the start."""
     if getattr(args, "within", None) is None:
         return None
-    check = speed_check(planned)
+    check = speed_check(planned, whole_machine=getattr(args, "whole_machine", False))
     estimate = {r.spec: estimate_s(r, check, planned, full_eval=True) for r in planned}
     deadline = time.time() + args.within * 3600.0
     pending = [r for r in planned if not r.done]
@@ -315,7 +323,8 @@ def run_or_load(specs: Sequence[RunSpec], args: argparse.Namespace, command: str
     try:
         results = run_grid(specs, args.runs, executor=args.executor, workers=args.workers,
                            address=args.address, progress=not args.no_progress, counts=counts,
-                           checkpoints=getattr(args, "checkpoints", None), admit=admit)
+                           checkpoints=getattr(args, "checkpoints", None), admit=admit,
+                           whole_machine=getattr(args, "whole_machine", False))
     except GridStopped as stop:
         done = counts.get("loaded", 0) + counts.get("trained", 0)
         print(f"stopped by {stop.signal_name}: {done} of {len(unique)} runs finished (records "

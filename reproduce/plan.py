@@ -42,6 +42,7 @@ from contextlib import contextmanager
 from dataclasses import dataclass, field
 
 import envs
+from envs.batched import default_threads
 from reproduce import registry
 from reproduce.store import RecordStore, RunSpec
 
@@ -131,6 +132,13 @@ class SpeedCheck:
     speeds: dict[tuple[str, str, int], Speed] = field(default_factory=dict)
     probes: dict[tuple[str, str], Probe] = field(default_factory=dict)
     seconds: float = 0.0
+    whole_machine: bool = False  # measured as a --whole-machine grid runs, not on one core
+
+    @property
+    def where(self) -> str:
+        """Where the check ran, in words."""
+        return ("on the whole machine (every usable CPU, update in 2 threads)"
+                if self.whole_machine else "on one core of this machine")
 
 
 def plan_runs(items: Sequence[tuple[str, RunSpec, RunSpec]], root: str) -> list[PlannedRun]:
@@ -241,19 +249,28 @@ def one_core() -> Iterator[None]:
         os.sched_setaffinity(0, allowed)
 
 
-def speed_check(runs: Sequence[PlannedRun], seconds: float = CHECK_S) -> SpeedCheck:
+def speed_check(runs: Sequence[PlannedRun], seconds: float = CHECK_S,
+                whole_machine: bool = False) -> SpeedCheck:
     """Measure MOPPO on every (task, settings, K) of the pending runs, then probe each
     (algorithm, task kind): every algorithm's cheapest pair, then the others, fastest first,
     until ``seconds`` have passed since the probes began (an unprobed pair borrows its
-    algorithm's other probe); all on one core (:func:`one_core`)."""
+    algorithm's other probe); all on one core (:func:`one_core`), or, with ``whole_machine``,
+    as such a grid runs: on every usable CPU with MOPPO's update in two threads
+    (:mod:`pbmorl.core.moppo.execution`)."""
+    if whole_machine:
+        from pbmorl.core.moppo.execution import updating_in_threads
+
+        with updating_in_threads(2 if default_threads() >= 2 else 1):
+            return _speed_check(runs, seconds, whole_machine=True)
     with one_core():
         return _speed_check(runs, seconds)
 
 
-def _speed_check(runs: Sequence[PlannedRun], seconds: float) -> SpeedCheck:
+def _speed_check(runs: Sequence[PlannedRun], seconds: float,
+                 whole_machine: bool = False) -> SpeedCheck:
     from reproduce.runner import execute
 
-    t0, check = time.perf_counter(), SpeedCheck()
+    t0, check = time.perf_counter(), SpeedCheck(whole_machine=whole_machine)
     pending = [r for r in runs if not r.done]
     for r in pending + [_as_planned(r) for r in pending]:
         key = _key(r.spec, runs)
@@ -266,7 +283,7 @@ def _speed_check(runs: Sequence[PlannedRun], seconds: float) -> SpeedCheck:
         if i >= algorithms and time.perf_counter() - t_probes > seconds:
             break
         t1 = time.perf_counter()
-        result = execute(spec)
+        result = execute(spec, whole_machine=whole_machine)
         check.probes[key] = Probe(spec, time.perf_counter() - t1, int(result.train_env_steps),
                                   int(result.eval_env_steps))
     check.seconds = time.perf_counter() - t0
@@ -291,7 +308,8 @@ def _factor(probe: Probe | None, check: SpeedCheck, runs: Sequence[PlannedRun]
 
 def estimate_s(run: PlannedRun, check: SpeedCheck, runs: Sequence[PlannedRun],
                full_eval: bool = False) -> float:
-    """The estimated wall seconds of ``run`` on one core (module docstring): test episodes as
+    """The estimated wall seconds of ``run`` on one core, or on the whole machine where the
+    check was made so (module docstring): test episodes as
     short as in the speed check, or (``full_eval``) all running to the horizon; 0 when done."""
     if run.done:
         return 0.0
@@ -347,8 +365,7 @@ def format_plan(name: str, runs: Sequence[PlannedRun], check: SpeedCheck, worker
     low–high (test episodes as short as in the speed check – all at the horizon)."""
     low = [estimate_s(r, check, runs) for r in runs]
     high = [estimate_s(r, check, runs, full_eval=True) for r in runs]
-    lines = [brief(name, runs), f"speed check ({check.seconds:.1f} s on one core of this "
-             "machine):"]
+    lines = [brief(name, runs), f"speed check ({check.seconds:.1f} s {check.where}):"]
     grid = {_key(r.spec, runs) for r in runs if not r.done}
     for key, s in sorted(check.speeds.items()):
         task, settings, K = key
@@ -368,6 +385,7 @@ def format_plan(name: str, runs: Sequence[PlannedRun], check: SpeedCheck, worker
         acc[0], acc[1] = acc[0] + lo, acc[1] + hi
     lines.append("estimated core time per column (test episodes as in the check – at the "
                  "horizon): " + "; ".join(f"{k} {_span(*v)}" for k, v in per.items()))
+    lines += per_run_lines(runs, low, high, check.whole_machine)
     here = _span(schedule(low, workers)[0], schedule(high, workers)[0])
     lines.append(f"estimated wall time on this machine ({workers} worker(s)): {here} "
                  f"(total core time {_span(sum(low), sum(high))})")
@@ -384,17 +402,19 @@ def _settings(settings: str) -> str:
     return ", ".join(f"{k}={v}" for k, v in sorted(d.items()))
 
 
-def per_run_lines(runs: Sequence[PlannedRun], low: Sequence[float], high: Sequence[float]
-                  ) -> list[str]:
+def per_run_lines(runs: Sequence[PlannedRun], low: Sequence[float], high: Sequence[float],
+                  whole_machine: bool = False) -> list[str]:
     """The pending runs, longest first, one line per (column, task, estimate): which
-    preferences and seeds, and the one-core estimate of each (low – high)."""
+    preferences and seeds, and the estimate of each (low – high) on one core, or on the whole
+    machine."""
     groups: dict[tuple[str, str, float, float], list[PlannedRun]] = {}
     for r, lo, hi in zip(runs, low, high, strict=True):
         if not r.done:
             groups.setdefault((r.label, r.spec.task_id, round(lo), round(hi)), []).append(r)
     if not groups:
         return ["no run left to train"]
-    lines = ["runs left, longest first (one core each; test episodes as in the check – at the "
+    each = "the whole machine each" if whole_machine else "one core each"
+    lines = [f"runs left, longest first ({each}; test episodes as in the check – at the "
              "horizon):"]
     for (label, task, lo, hi), rs in sorted(groups.items(), key=lambda g: (-g[0][3], g[0][:2])):
         prefs = ",".join(dict.fromkeys(r.spec.preference for r in rs))

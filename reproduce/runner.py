@@ -100,8 +100,12 @@ CHECKPOINT_ENV = "PBMORL_CHECKPOINT_EVERY_S"  # overrides it (0: after every uni
 
 
 def execute(spec: RunSpec, threads: int = 1, checkpoint: str | None = None,
-            checkpoint_every_s: float | None = None) -> RunResult:
+            checkpoint_every_s: float | None = None, whole_machine: bool = False) -> RunResult:
     """Run ``spec`` here with ``threads`` torch/BLAS threads (restored afterwards), no progress.
+
+    With ``whole_machine`` the run also trains its MOPPO slots' updates in two threads where this
+    process may use two CPUs or more (:mod:`pbmorl.core.moppo.execution`; the same record); its
+    physics already steps on every CPU this process may use.
 
     With ``checkpoint`` (a file path; the grid gives each run one in its checkpoint folder) an
     algorithm that declares ``checkpoints`` saves its state there every ``checkpoint_every_s``
@@ -117,6 +121,8 @@ def execute(spec: RunSpec, threads: int = 1, checkpoint: str | None = None,
     import torch
     from threadpoolctl import threadpool_limits
 
+    from pbmorl.core.moppo.execution import updating_in_threads
+
     registry.check_run(spec.algorithm, spec.task_id, spec.preference)
     cls = registry.algorithm_class(spec.algorithm)
     task = envs.task_spec(spec.task_id)
@@ -128,9 +134,10 @@ def execute(spec: RunSpec, threads: int = 1, checkpoint: str | None = None,
                  if checkpoint_every_s is None else checkpoint_every_s)
         kwargs["checkpoint"] = _checkpoint(spec, checkpoint, every)
     before = torch.get_num_threads()
+    update = 2 if whole_machine and default_threads() >= 2 else 1
     try:
         torch.set_num_threads(threads)
-        with threadpool_limits(limits=threads):
+        with threadpool_limits(limits=threads), updating_in_threads(update):
             with _live_progress(checkpoint):
                 result = cls().run(spec.task_id, spec.run_budget, spec.seed,
                                    decision_maker=dm, config=config, progress=False, **kwargs)
@@ -142,7 +149,9 @@ def execute(spec: RunSpec, threads: int = 1, checkpoint: str | None = None,
         torch.set_num_threads(before)
     result.extra["run_spec"] = spec.to_dict()
     result.extra["run_spec_hash"] = spec.spec_hash
-    result.extra["machine"] = machine_info()  # records differ across CPU kinds
+    # records differ across CPU kinds; how the run used this machine (no number depends on it)
+    result.extra["machine"] = {**machine_info(),
+                               "threads": {"physics": default_threads(), "update": update}}
     return result
 
 
@@ -257,10 +266,14 @@ _CHECK_S = 0.5  # seconds between the scheduler's checks for a requested stop
 class _InProcess:
     slots = 1
 
+    def __init__(self, whole_machine: bool = False) -> None:
+        self.whole_machine = whole_machine
+
     def submit(self, spec: RunSpec, checkpoint: str | None = None) -> Future:
         future: Future = Future()
         try:
-            future.set_result(execute(spec, checkpoint=checkpoint))
+            future.set_result(execute(spec, checkpoint=checkpoint,
+                                      whole_machine=self.whole_machine))
         except Exception as err:  # RunInterrupted and KeyboardInterrupt propagate
             if isinstance(err, RunInterrupted):
                 raise
@@ -338,7 +351,14 @@ class _Ray:
 
 
 # ---------------------------------------------------------------------------- the grid
-def _executor(kind: str, workers: int | None, address: str | None) -> Any:
+def _executor(kind: str, workers: int | None, address: str | None,
+              whole_machine: bool = False) -> Any:
+    if whole_machine:  # one run at a time, here, on every CPU this process may use
+        if kind != "local" or (workers or 1) != 1:
+            raise ValueError("a grid on the whole machine runs one run at a time in this "
+                             f"process: executor 'local' and workers 1, got {kind!r} and "
+                             f"{workers!r}")
+        return _InProcess(whole_machine=True)
     if kind == "ray":
         return _Ray(workers, address)
     if kind != "local":
@@ -352,7 +372,8 @@ def run_grid(specs: Sequence[RunSpec], root: str | os.PathLike = RECORD_ROOT,
              progress: bool = True, locked: str = "wait",
              poll_s: float = 2.0, counts: dict[str, int] | None = None,
              checkpoints: str | os.PathLike | None = None,
-             admit: Callable[[RunSpec], bool] | None = None) -> list[RunResult | None]:
+             admit: Callable[[RunSpec], bool] | None = None,
+             whole_machine: bool = False) -> list[RunResult | None]:
     """Run every spec not yet stored under ``root``; return the results in spec order.
 
     Args:
@@ -372,6 +393,9 @@ def run_grid(specs: Sequence[RunSpec], root: str | os.PathLike = RECORD_ROOT,
         admit: asked for each missing run when a worker is free to start it: False leaves it
             for a later part of the grid (its result is None; ``counts["deferred"]``), e.g.
             a run whose estimate no longer fits before a deadline (``--within``).
+        whole_machine: one run at a time in this process on every CPU it may use (physics
+            threads, and MOPPO's update in two threads; :func:`execute`): for runs too long for
+            one core. Needs ``executor="local"`` and ``workers`` None or 1; the same records.
 
     Returns:
         One result per spec (None for a spec skipped under ``locked="skip"``).
@@ -383,6 +407,8 @@ def run_grid(specs: Sequence[RunSpec], root: str | os.PathLike = RECORD_ROOT,
     """
     if locked not in ("wait", "skip"):
         raise ValueError(f"locked must be 'wait' or 'skip', got {locked!r}")
+    if whole_machine:
+        _executor(executor, workers, address, whole_machine=True)  # its errors, before any work
     unique = list(dict.fromkeys(specs))
     for s in unique:
         registry.check_run(s.algorithm, s.task_id, s.preference)
@@ -402,7 +428,7 @@ def run_grid(specs: Sequence[RunSpec], root: str | os.PathLike = RECORD_ROOT,
     try:
         if todo:
             _run_todo(todo, store, results, failures, bar, executor, workers, address,
-                      locked, poll_s, _Admission(admit, deferred))
+                      locked, poll_s, _Admission(admit, deferred), whole_machine)
     finally:
         bar.bar.close()
         if counts is not None:
@@ -428,9 +454,10 @@ class _Admission:
 
 def _run_todo(todo: list[RunSpec], store: RecordStore, results: dict, failures: list,
               bar: GridProgress, executor: str, workers: int | None, address: str | None,
-              locked: str, poll_s: float, admit: _Admission) -> None:
+              locked: str, poll_s: float, admit: _Admission, whole_machine: bool = False
+              ) -> None:
     """Run ``todo`` on a new executor, ending its workers however the grid stops."""
-    ex = _executor(executor, workers, address)
+    ex = _executor(executor, workers, address, whole_machine)
     interrupted = True
     try:
         with _StopSignals(immediate=type(ex) is _InProcess) as stop:

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from envs.batched import default_threads
 from pbmorl.core.interface import RunResult
 from reproduce.budgets import get_budget
 from reproduce.experiments import EXPERIMENTS
@@ -42,7 +43,8 @@ def test_a_run_records_its_machine_and_a_record_from_another_machine_still_loads
                    {"moppo": {"num_envs": 2, "num_steps": 64, "num_minibatches": 4,
                               "update_epochs": 1, "torch_threads": 1}})
     result = execute(spec)
-    here = result.extra["machine"]
+    here = dict(result.extra["machine"])
+    assert here.pop("threads") == {"physics": default_threads(), "update": 1}
     assert here == machine_info() and here["simd"] is not None and "torch" in here
     # a record made elsewhere: the same run, another CPU; the cache loads it as finished
     other = EXPERIMENTS["table6"].specs(get_budget("smoke"), [0], only=["MO-Swimmer-v2"])[0]

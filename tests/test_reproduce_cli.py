@@ -227,7 +227,7 @@ def test_within_trains_only_the_runs_whose_estimate_fits(uninterrupted, monkeypa
     runs = tmp_path / "runs"
     _copy_records(uninterrupted / "runs_a", runs,
                   keep=lambda p: f"{os.sep}RA{os.sep}" not in p and "PGMORL" not in p)
-    monkeypatch.setattr(cli, "speed_check", lambda planned: SpeedCheck())
+    monkeypatch.setattr(cli, "speed_check", lambda planned, **_: SpeedCheck())
     hours = {"RA": 10.0, "PGMORL": 0.0001}
     monkeypatch.setattr(cli, "estimate_s", lambda r, check, planned, full_eval=False:
                         3600.0 * hours.get(r.spec.algorithm, 0.0))

@@ -36,9 +36,12 @@ GRID = [
 
 
 def same(a, b) -> bool:
-    """Records equal apart from the wall time."""
-    da, db = a.to_dict(), b.to_dict()
+    """Records equal apart from the wall time and the threads the run had (a pool worker has
+    one CPU's physics threads, a run in this process every CPU's)."""
+    da, db = json.loads(a.to_json()), json.loads(b.to_json())  # copies: the results stay whole
     da.pop("wall_time_s"), db.pop("wall_time_s")
+    for d in (da, db):
+        d.get("extra", {}).get("machine", {}).pop("threads", None)
     return json.dumps(da) == json.dumps(db)
 
 

@@ -21,6 +21,7 @@ import torch
 import envs
 from pbmorl.core.moppo.config import MOPPOConfig
 from pbmorl.core.moppo.evaluate import Evaluator
+from pbmorl.core.moppo.execution import update_threads
 from pbmorl.core.moppo.gae import gae, scalarize_advantages, tchebycheff_weights
 from pbmorl.core.moppo.normalize import ObsNormalizer, ReturnNormalizer
 from pbmorl.core.moppo.optim import BatchedAdam
@@ -60,8 +61,9 @@ class MOPPO(SlotState):
             ``nthread``); e.g. ``{}`` evaluates on the task's own objectives a policy trained on a
             simulator option's scalar reward.
         eval_seed: seed of the evaluation copies (default: ``seed`` + 1,000,003).
-    ``update_threads`` (attribute, 1): 2 runs PPO's minibatches as two groups of slots in two
-    threads, the same numbers (:func:`pbmorl.core.moppo.update.ppo_update`).
+    ``update_threads`` (attribute; default the process's setting, 1 unless a run on the whole
+    machine set 2: :mod:`pbmorl.core.moppo.execution`): 2 runs PPO's minibatches as two groups
+    of slots in two threads, the same numbers (:func:`pbmorl.core.moppo.update.ppo_update`).
 
     Extension points (public; peers subclass or configure MOPPO through these, never through its
     parts ``policy``, ``optimizer``, ``obs_norm``, ``ret_norm``, ``collector``, ``evaluator``):
@@ -145,7 +147,7 @@ class MOPPO(SlotState):
                                    self.streams.eval_seeds(eval_seed), eval_env_options)
         self.last_objectives: np.ndarray | None = None
         self.scalarization = self.cfg.scalarization  # PBMORL-TCH switches it after seeding
-        self.update_threads = 1
+        self.update_threads = update_threads()  # the process's setting (moppo.execution)
 
     # --- sizes and read-only facts ----------------------------------------------------------
     @property
