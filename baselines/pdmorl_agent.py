@@ -4,17 +4,29 @@ vector critics and one MO-TD3 update with the angle terms; the module docstring 
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
+from typing import Protocol
 
 import numpy as np
 import torch
 import torch.nn.functional as F
 from torch import nn
 
-if TYPE_CHECKING:
-    from baselines.pdmorl import PDMORLConfig
+__all__ = ["AgentConfig", "Actor", "TwinCritic", "Agent", "angle_deg", "twin_target"]
 
-__all__ = ["Actor", "TwinCritic", "Agent", "angle_deg", "twin_target"]
+
+class AgentConfig(Protocol):
+    """The learner's part of :class:`baselines.pdmorl.PDMORLConfig` (read here by this shape, so
+    this module does not import :mod:`baselines.pdmorl`, which imports it)."""
+
+    hidden: int
+    gamma: float
+    lr: float
+    tau: float
+    policy_freq: int
+    policy_noise: float
+    noise_clip: float
+    actor_angle_weight: float
+    critic_angle_weight: float
 
 
 def twin_target(q1: torch.Tensor, q2: torch.Tensor, w: torch.Tensor) -> torch.Tensor:
@@ -64,7 +76,7 @@ class TwinCritic(nn.Module):
 class Agent:
     """The MO-TD3 learner: networks, targets, optimisers and one gradient update."""
 
-    def __init__(self, d: int, m: int, low: np.ndarray, high: np.ndarray, cfg: PDMORLConfig,
+    def __init__(self, d: int, m: int, low: np.ndarray, high: np.ndarray, cfg: AgentConfig,
                  seed: int) -> None:
         self.cfg, self.m = cfg, m
         with torch.random.fork_rng(devices=[]):

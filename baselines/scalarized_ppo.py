@@ -12,7 +12,7 @@ Hyperparameters: the paper's are unknown (go2.md §5 suggests rsl_rl's defaults)
 the one PBMORL trains at the same budget, so that the comparison is of rewards and not of
 networks: at ``smoke``/``small``/``paper`` the suite's two 64-unit tanh layers with a linearly
 annealed rate; at ``go2-walk`` the budget's legged-robot settings (rsl_rl's rollout shape, ELU
-layers, initialisation and KL-targeted rate; :mod:`reproduce.budgets`). Either way it takes
+layers, initialisation and KL-targeted rate; :mod:`reproduce.grid.budgets`). Either way it takes
 rsl_rl's PPO settings where our PPO has them: 5 epochs × 4 minibatches, learning rate 1e-3,
 γ 0.99, λ 0.95, clip 0.2, entropy 0.01, value coefficient 1.0 (on our ½-scaled value loss, half
 of rsl_rl's weight), gradient clip 1.0.

@@ -26,7 +26,7 @@ MODULES = ("table6", "table2", "table7", "table8", "table9", "table10", "table11
 def module_tasks(module: ModuleType) -> tuple[str, ...]:
     """The task ids a table or figure module runs on (its ``TASKS``, its ``GRID`` experiment's,
     or its ``EXPERIMENT``'s)."""
-    from reproduce.experiments import get_experiment
+    from reproduce.grid.experiments import get_experiment
     if hasattr(module, "TASKS"):
         return tuple(module.TASKS)
     exp = get_experiment(module.GRID) if hasattr(module, "GRID") else module.EXPERIMENT

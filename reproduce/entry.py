@@ -1,9 +1,10 @@
 """The shared entry point of the table and figure modules (issue 20, item 6).
 
 Each ``reproduce/tableN.py`` and ``figN.py`` is one line over this module, and
-``python -m reproduce.<name> [options]`` works as before (the options are :mod:`reproduce.cli`'s,
-or :mod:`reproduce.go2_tables`' for the Go2). What a figure draws and which grid's runs it uses
-is in :data:`FIGURES`; a figure with its own drawing code (Figs. 3, 11, 12) passes it in.
+``python -m reproduce.<name> [options]`` works as before (the options are
+:mod:`reproduce.grid.cli`'s, or :mod:`reproduce.go2.go2_tables`' for the Go2). What a figure draws
+and which grid's runs it uses is in :data:`FIGURES`; a figure with its own drawing code (Figs. 3,
+11, 12) passes it in.
 
     EXPERIMENT, main = table("table6", __name__)       # reproduce/table6.py
     GRID, draw, main = figure("fig6", __name__)        # reproduce/fig6.py
@@ -18,13 +19,14 @@ from typing import Any
 
 import matplotlib.pyplot as plt
 
-from reproduce.cli import Context, table_main
-from reproduce.experiments import EXPERIMENTS, Experiment
-from reproduce.fig_common import fig_main
-from reproduce.fig_metrics import metric_bars
-from reproduce.figures import front_panels
-from reproduce.go2_experiments import GO2_EXPERIMENTS, Go2Experiment
-from reproduce.go2_tables import go2_fig_main, go2_table_main
+from reproduce.go2.go2_experiments import GO2_EXPERIMENTS, Go2Experiment
+from reproduce.go2.go2_tables import go2_fig_main, go2_table_main
+from reproduce.grid.cli import Context
+from reproduce.grid.experiments import EXPERIMENTS, Experiment
+from reproduce.report.fig_common import fig_main
+from reproduce.report.fig_metrics import metric_bars
+from reproduce.report.figures import front_panels
+from reproduce.report.table_files import table_main
 
 __all__ = ["FigureFacts", "FIGURES", "Main", "as_script", "table", "figure", "go2_figure"]
 
@@ -75,7 +77,7 @@ def table(name: str, module: str) -> tuple[Experiment | Go2Experiment, Main]:
 def figure(name: str, module: str, draw: Draw | None = None,
            tasks: Sequence[str] | None = None) -> tuple[str, Draw, Main]:
     """Figure ``name``'s grid (``GRID``: reproduce.all reads it), its drawing (``draw``, else
-    :data:`FIGURES`' own) and its ``main`` (:func:`reproduce.fig_common.fig_main`; ``tasks``:
+    :data:`FIGURES`' own) and its ``main`` (:func:`reproduce.report.fig_common.fig_main`; ``tasks``:
     the only tasks of the grid it draws)."""
     facts = FIGURES[name]
     drawing = draw or facts.draw
@@ -92,5 +94,5 @@ def _fig(name: str, grid: str, what: str, draw: Draw, tasks: Sequence[str] | Non
 
 
 def go2_figure(exp: Go2Experiment, draw: Callable[[Any], plt.Figure], module: str) -> Main:
-    """The ``main`` of a Go2 figure module (:func:`reproduce.go2_tables.go2_fig_main`)."""
+    """The ``main`` of a Go2 figure module (:func:`reproduce.go2.go2_tables.go2_fig_main`)."""
     return as_script(module, functools.partial(go2_fig_main, exp, draw))

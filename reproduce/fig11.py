@@ -18,9 +18,9 @@ import numpy as np
 
 import envs
 from pbmorl.core.decision import a_priori_weights
-from reproduce import registry
-from reproduce.cli import Context
 from reproduce.entry import figure
+from reproduce.grid import registry
+from reproduce.grid.cli import Context
 
 __all__ = ["final_round_weights", "draw", "main"]
 

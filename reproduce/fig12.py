@@ -13,9 +13,9 @@ import matplotlib.pyplot as plt
 import numpy as np
 
 import envs
-from reproduce.cli import Context
 from reproduce.entry import figure
-from reproduce.figures import plot_front_sets
+from reproduce.grid.cli import Context
+from reproduce.report.figures import plot_front_sets
 
 
 def draw(ctx: Context, seed: int = 0) -> plt.Figure:

@@ -3,7 +3,7 @@
 
 A: every policy of Table 1 in objective space (eq. 5's speed and energy objectives of the chosen
 policy of each run, seed 0 marked, other seeds faded). B: offscreen snapshots of PBMORL's three
-chosen policies at 0.5, 1, 2 and 4 s of a test run (:mod:`reproduce.go2_render`). C: under the
+chosen policies at 0.5, 1, 2 and 4 s of a test run (:mod:`reproduce.go2.go2_render`). C: under the
 moderate preference, PBMORL's final EP beside PGMORL's (seed 0), each one's best policy for the
 moderate profile's utility ringed. The runs are Table 1's (shared records) and one PGMORL run.
 """
@@ -13,7 +13,7 @@ from __future__ import annotations
 import os
 import re
 
-os.environ.setdefault("MUJOCO_GL", "egl")  # before MuJoCo is imported (reproduce.go2_render)
+os.environ.setdefault("MUJOCO_GL", "egl")  # before MuJoCo is imported (reproduce.go2.go2_render)
 
 
 import matplotlib  # noqa: E402
@@ -25,9 +25,9 @@ import numpy as np  # noqa: E402
 from pbmorl.core.go2_profiles import go2_utility  # noqa: E402
 from pbmorl.core.snapshots import decode_policy  # noqa: E402
 from reproduce.entry import go2_figure  # noqa: E402
-from reproduce.go2_experiments import get_go2_experiment  # noqa: E402
-from reproduce.go2_render import policy_frames  # noqa: E402
-from reproduce.go2_tables import Go2Context  # noqa: E402
+from reproduce.go2.go2_experiments import get_go2_experiment  # noqa: E402
+from reproduce.go2.go2_render import policy_frames  # noqa: E402
+from reproduce.go2.go2_tables import Go2Context  # noqa: E402
 
 EXPERIMENT = get_go2_experiment("fig2")
 TIMES_S = (0.5, 1.0, 2.0, 4.0)

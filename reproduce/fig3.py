@@ -10,9 +10,9 @@ from __future__ import annotations
 
 import matplotlib.pyplot as plt
 
-from reproduce.cli import Context
 from reproduce.entry import figure
-from reproduce.figures import front_panels
+from reproduce.grid.cli import Context
+from reproduce.report.figures import front_panels
 
 SELECTED = [("MO-Hopper-v2", "f2"), ("MO-Humanoid-v2", "f1"), ("MO-Walker2d-v2", "f1"),
             ("MMSD-v1", "f2")]  # four panels of Fig. 6, as Fig. 3 selects

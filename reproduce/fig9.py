@@ -20,8 +20,8 @@ import numpy as np  # noqa: E402
 
 from pbmorl.core.archive import nondominated_mask  # noqa: E402
 from reproduce.entry import go2_figure  # noqa: E402
-from reproduce.go2_experiments import get_go2_experiment  # noqa: E402
-from reproduce.go2_tables import Go2Context  # noqa: E402
+from reproduce.go2.go2_experiments import get_go2_experiment  # noqa: E402
+from reproduce.go2.go2_tables import Go2Context  # noqa: E402
 
 EXPERIMENT = get_go2_experiment("fig9")
 PANELS = 10

@@ -1,5 +1,5 @@
 """Table 1 of the paper (Go2): `python -m reproduce.table1 [--budget smoke|small|paper] [--seeds K]
-[--executor local|ray] [--workers N] [--no-run]` (see :mod:`reproduce.go2_tables`)."""
+[--executor local|ray] [--workers N] [--no-run]` (see :mod:`reproduce.go2.go2_tables`)."""
 
 from reproduce.entry import table
 

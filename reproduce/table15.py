@@ -1,5 +1,6 @@
 """Table 15 of the paper (Go2): `python -m reproduce.table15 [--budget smoke|small|paper]
-[--seeds K] [--executor local|ray] [--workers N] [--no-run]` (see :mod:`reproduce.go2_tables`)."""
+[--seeds K] [--executor local|ray] [--workers N] [--no-run]` (see
+:mod:`reproduce.go2.go2_tables`)."""
 
 from reproduce.entry import table
 

@@ -1,5 +1,5 @@
 """Table 2 of the paper: `python -m reproduce.table2 [--budget smoke|small|paper] [--seeds K]
-[--executor local|ray] [--workers N] [--only TASK ...]` (see :mod:`reproduce.cli`)."""
+[--executor local|ray] [--workers N] [--only TASK ...]` (see :mod:`reproduce.grid.cli`)."""
 
 from reproduce.entry import table
 

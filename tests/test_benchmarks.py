@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from envs import make_batched
-from reproduce import benchmark
+from reproduce.bench import benchmark
 
 
 @pytest.mark.parametrize("task", ["MO-HalfCheetah-v2", "MO-Humanoid-v2", "MMSD-v1", "Go2-v0"])
@@ -46,7 +46,7 @@ def test_benchmark_cli_rejects_unknown_task():
 
 def test_preference_gp_fit_predict_speed(benchmark):
     from pbmorl.preference.gp import PreferenceGP
-    from reproduce.bench_gp import problem
+    from reproduce.bench.bench_gp import problem
 
     X, C, Xq = problem()
 

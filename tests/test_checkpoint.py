@@ -13,7 +13,7 @@ import pytest
 from pbmorl.core.checkpoint import Checkpoint
 from pbmorl.core.decision import SimulatedDM, prefers_objective
 from pbmorl.core.interface import Budget
-from reproduce import registry
+from reproduce.grid import registry
 
 # per case: the task, a tiny budget of at least four units of work (so a kill after the 3rd save
 # leaves some to resume) and a tiny config

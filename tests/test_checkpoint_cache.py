@@ -1,6 +1,6 @@
-"""Checkpoints live outside the work tree (reproduce.checkpoint_cache, issue 31): where the folder
-is, how a run's checkpoint is named, and that a run cut off in one work tree resumes in another
-(a fresh clone or worktree at the same commit) from the kept checkpoint."""
+"""Checkpoints live outside the work tree (reproduce.grid.checkpoint_cache, issue 31): where the
+folder is, how a run's checkpoint is named, and that a run cut off in one work tree resumes in
+another (a fresh clone or worktree at the same commit) from the kept checkpoint."""
 
 from __future__ import annotations
 
@@ -12,14 +12,14 @@ import sys
 import time
 from pathlib import Path
 
-from reproduce.checkpoint_cache import (
+from reproduce.grid.checkpoint_cache import (
     CHECKPOINTS_ENV,
     checkpoint_root,
     read_note,
     source_commit,
 )
-from reproduce.runner import CHECKPOINT_ENV, run_grid
-from reproduce.store import RecordStore, RunSpec
+from reproduce.grid.runner import CHECKPOINT_ENV, run_grid
+from reproduce.grid.store import RecordStore, RunSpec
 
 ROOT = Path(__file__).resolve().parents[1]
 TINY = {"num_envs": 2, "num_steps": 64, "num_minibatches": 4, "update_epochs": 2,
@@ -57,8 +57,8 @@ def test_a_run_cut_off_in_one_work_tree_resumes_in_another(tmp_path, capfd, monk
     whole, first, second = tmp_path / "whole", tmp_path / "tree-1", tmp_path / "tree-2"
     run_grid([SPEC], whole, workers=1, progress=False, checkpoints=tmp_path / "other-cache")
     ckpt = RecordStore(first, cache).checkpoint_path(SPEC)
-    code = ("import json, sys; from reproduce.runner import run_grid; "
-            "from reproduce.store import RunSpec; "
+    code = ("import json, sys; from reproduce.grid.runner import run_grid; "
+            "from reproduce.grid.store import RunSpec; "
             "run_grid([RunSpec.from_dict(json.loads(sys.argv[1]))], sys.argv[2], workers=1, "
             "progress=False, checkpoints=sys.argv[3])")
     env = {**os.environ, CHECKPOINT_ENV: "0", "PYTHONPATH": str(ROOT)}

@@ -13,8 +13,8 @@ from pathlib import Path
 
 import pytest
 
-from reproduce.runner import CHECKPOINT_ENV, run_grid
-from reproduce.store import RecordStore, RunSpec
+from reproduce.grid.runner import CHECKPOINT_ENV, run_grid
+from reproduce.grid.store import RecordStore, RunSpec
 
 ROOT = Path(__file__).resolve().parents[1]
 TINY = {"num_envs": 2, "num_steps": 64, "num_minibatches": 4, "update_epochs": 2,
@@ -43,8 +43,8 @@ def test_a_grid_killed_mid_run_resumes_from_the_checkpoint(tmp_path, capfd, monk
     run_grid([spec], whole, workers=1, progress=False)
     store = RecordStore(cut)
     ckpt = store.checkpoint_path(spec)
-    code = ("import json, sys; from reproduce.runner import run_grid; "
-            "from reproduce.store import RunSpec; "
+    code = ("import json, sys; from reproduce.grid.runner import run_grid; "
+            "from reproduce.grid.store import RunSpec; "
             "run_grid([RunSpec.from_dict(json.loads(sys.argv[1]))], sys.argv[2], workers=1, "
             "progress=False)")
     env = {**os.environ, CHECKPOINT_ENV: "0", "PYTHONPATH": str(ROOT)}

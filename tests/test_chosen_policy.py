@@ -10,8 +10,8 @@ from types import SimpleNamespace
 import numpy as np
 
 from pbmorl.core.snapshots import ACTING_KEYS, encode_policy
-from reproduce.cell_policies import write_policy_file
-from reproduce.policy_files import chosen_policy
+from reproduce.grid.policy_files import chosen_policy
+from reproduce.report.cell_policies import write_policy_file
 
 F = [[3.0, 1.0], [2.0, 2.0], [1.0, 3.0]]
 

@@ -1,4 +1,4 @@
-"""reproduce.curves: best-so-far and ε* learning curves against hand computations on synthetic
+"""reproduce.runs.curves: best-so-far and ε* learning curves against hand computations on synthetic
 records, the seeds' alignment and band, the figure's labels and the errors."""
 
 from __future__ import annotations
@@ -11,8 +11,8 @@ import pytest
 
 from envs.mmsd_golden import golden_point
 from pbmorl.core.interface import Budget, EvaluatedPoint, RunResult
-from reproduce import curves
-from reproduce.curves import algorithm_curves, align, best_so_far, curves_figure
+from reproduce.runs import curves
+from reproduce.runs.curves import algorithm_curves, align, best_so_far, curves_figure
 
 SWIM = "MO-Swimmer-v2"
 

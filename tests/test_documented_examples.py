@@ -72,7 +72,7 @@ def help_commands() -> list[tuple[str, str]]:
     ``--help`` text of modules whose description is their docstring) that has no
     placeholder."""
     found = []
-    for path in sorted(glob.glob(os.path.join(ROOT, "reproduce", "*.py"))
+    for path in sorted(glob.glob(os.path.join(ROOT, "reproduce", "**", "*.py"), recursive=True)
                        + glob.glob(os.path.join(ROOT, "pbmorl", "**", "*.py"), recursive=True)):
         with open(path, encoding="utf-8") as fh:
             doc = ast.get_docstring(ast.parse(fh.read()), clean=False) or ""
@@ -199,14 +199,14 @@ def test_the_docs_agree_with_what_plan_measured():
     """The main job's and the budgets' wording of the small Table 6 agree with ``--plan``'s
     figure (33–48 h on 2 workers for its 450 runs), and the docs say what the speed check
     measured: pinned to one core, idle and loaded (issue 35, item 7)."""
-    import reproduce.budgets as budgets
+    import reproduce.grid.budgets as budgets
 
     texts = {path: open(os.path.join(ROOT, path), encoding="utf-8").read()
-             for path in ("scripts/main.sh", "reproduce/budgets.py", "docs/guide.md",
+             for path in ("scripts/main.sh", "reproduce/grid/budgets.py", "docs/guide.md",
                           "README.md")}
     for path, text in texts.items():
         assert not re.search(r"about a day|in a day", text), f"{path} still says a day"
-    for path in ("scripts/main.sh", "reproduce/budgets.py", "docs/guide.md"):
+    for path in ("scripts/main.sh", "reproduce/grid/budgets.py", "docs/guide.md"):
         assert re.search(r"33.48 h on 2 workers, 67.95 core-hours", texts[path]), path
         assert "1.5 to" in texts[path] and "450 runs" in texts[path], path
     assert "1.5 to 2 days" in budgets.get_budget("small").description

@@ -9,7 +9,7 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
-from reproduce.figures import save  # noqa: E402
+from reproduce.report.figures import save  # noqa: E402
 
 
 def _figure() -> plt.Figure:

@@ -1,4 +1,4 @@
-"""The Go2 learning-curve check (reproduce.go2_walk): its curve table and its walking test on
+"""The Go2 learning-curve check (reproduce.go2.go2_walk): its curve table and its walking test on
 hand-made records, and the go2-walk budget's definition."""
 
 from __future__ import annotations
@@ -7,9 +7,9 @@ import numpy as np
 import pytest
 
 from pbmorl.core.interface import Budget, EvaluatedPoint, RunResult
-from reproduce import go2_walk
-from reproduce.budgets import get_budget
-from reproduce.go2_experiments import get_go2_experiment
+from reproduce.go2 import go2_walk
+from reproduce.go2.go2_experiments import get_go2_experiment
+from reproduce.grid.budgets import get_budget
 
 FAST, SLOW = go2_walk.ROWS
 

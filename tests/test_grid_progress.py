@@ -10,15 +10,15 @@ import pytest
 
 from pbmorl.core.progress import progress_bar, progress_reported_to
 from pbmorl.core.run import resumed_bar
-from reproduce import grid_progress
-from reproduce.grid_progress import (
+from reproduce.grid import grid_progress
+from reproduce.grid.grid_progress import (
     GridProgress,
     ProgressFile,
     progress_path,
     read_fraction,
     seconds_left,
 )
-from reproduce.runner import RecordStore, RunSpec, execute, run_grid
+from reproduce.grid.runner import RecordStore, RunSpec, execute, run_grid
 
 SWIM = {"num_envs": 2, "num_steps": 64, "num_minibatches": 4, "update_epochs": 1,
         "torch_threads": 1}

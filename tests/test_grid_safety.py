@@ -16,9 +16,9 @@ import numpy as np
 import pytest
 
 from pbmorl.core.interface import Budget, RunResult
-from reproduce.budgets import get_budget
-from reproduce.experiments import EXPERIMENTS
-from reproduce.store import RecordStore, content_checksum
+from reproduce.grid.budgets import get_budget
+from reproduce.grid.experiments import EXPERIMENTS
+from reproduce.grid.store import RecordStore, content_checksum
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 

@@ -1,4 +1,5 @@
-"""A record says which machine made it (reproduce.machine), and that never changes its identity."""
+"""A record says which machine made it (reproduce.grid.machine), and that never changes its
+identity."""
 
 from __future__ import annotations
 
@@ -6,11 +7,11 @@ import numpy as np
 
 from envs.batched import default_threads
 from pbmorl.core.interface import RunResult
-from reproduce.budgets import get_budget
-from reproduce.experiments import EXPERIMENTS
-from reproduce.machine import cpu_fields, machine_info
-from reproduce.runner import RunSpec, execute
-from reproduce.store import RecordStore
+from reproduce.grid.budgets import get_budget
+from reproduce.grid.experiments import EXPERIMENTS
+from reproduce.grid.machine import cpu_fields, machine_info
+from reproduce.grid.runner import RunSpec, execute
+from reproduce.grid.store import RecordStore
 
 # two processors of a /proc/cpuinfo (abridged); the second differs, to show only the first counts
 CPUINFO = """processor\t: 0

@@ -20,8 +20,8 @@ import pytest
 from matplotlib.figure import Figure
 
 import envs
-import reproduce.cli as cli
-import reproduce.go2_tables as go2_tables
+import reproduce.go2.go2_tables as go2_tables
+import reproduce.grid.cli as cli
 from pbmorl.core.interface import EvaluatedPoint, RunResult
 from reproduce.all import MODULES
 

@@ -9,7 +9,7 @@ import pandas as pd
 import pytest
 
 import envs
-from reproduce import paper
+from reproduce.report import paper
 
 pytestmark = pytest.mark.skipif(not os.path.isdir(paper.SOURCE),
                                 reason="the paper's tables (../shared/paper/tables) are absent")

@@ -18,8 +18,8 @@ from pbmorl.core.moppo import MOPPO, MOPPOConfig
 from pbmorl.core.weights import das_dennis
 from pbmorl.stored import StoredPopulation
 from pbmorl.translate import Task
-from reproduce.budgets import folder_name, get_budget, protocol_budget
-from reproduce.experiments import EXPERIMENTS
+from reproduce.grid.budgets import folder_name, get_budget, protocol_budget
+from reproduce.grid.experiments import EXPERIMENTS
 
 TINY = {"num_envs": 2, "num_steps": 32, "num_minibatches": 4, "update_epochs": 1,
         "torch_threads": 1}

@@ -1,4 +1,4 @@
-"""``--plan`` (reproduce.plan, issue 21 item 5): its counts against an independent count of the
+"""``--plan`` (reproduce.grid.plan, issue 21 item 5): its counts against an independent count of the
 grid, the longest-first schedule against a hand-worked example, and the CLI's behaviour (exit 0,
 no records written, a bad ``--cores`` refused)."""
 
@@ -11,10 +11,18 @@ import pytest
 
 import envs
 from pbmorl.core.weights import das_dennis
-from reproduce import plan as plan_mod
 from reproduce import table6, table7
-from reproduce.budgets import get_budget
-from reproduce.plan import PlannedRun, Probe, Speed, SpeedCheck, column_costs, plan_runs, schedule
+from reproduce.grid import plan as plan_mod
+from reproduce.grid.budgets import get_budget
+from reproduce.grid.plan import (
+    PlannedRun,
+    Probe,
+    Speed,
+    SpeedCheck,
+    column_costs,
+    plan_runs,
+    schedule,
+)
 
 
 def _items(exp, budget):
@@ -149,7 +157,7 @@ def test_plan_exits_zero_and_writes_nothing(tmp_path, capsys, monkeypatch):
     def no_training(*_a, **_k):
         raise AssertionError("--plan trained a grid")
 
-    monkeypatch.setattr("reproduce.cli.run_or_load", no_training)
+    monkeypatch.setattr("reproduce.grid.cli.run_or_load", no_training)
     runs, out = tmp_path / "runs", tmp_path / "out"
     code = table6.main(["--budget", "smoke", "--only", "MMSD-v1", "--plan", "--cores", "4",
                         "--runs", str(runs), "--out", str(out)])
@@ -173,7 +181,7 @@ def test_bad_cores_is_refused(argv, message):
 
 
 def test_the_plan_benchmark_refuses_a_module_without_a_grid():
-    from reproduce.bench_plan import bench_plan
+    from reproduce.bench.bench_plan import bench_plan
 
     with pytest.raises(ValueError, match="not a grid module; choose from"):
         bench_plan("table1", "smoke", 2)  # the Go2 tables have their own driver

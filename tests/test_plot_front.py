@@ -1,4 +1,4 @@
-"""reproduce.plot_front with many records: a bounded legend inside the figure, grouped by
+"""reproduce.runs.plot_front with many records: a bounded legend inside the figure, grouped by
 algorithm and preference, axes named by objective and unit, the CLI writing PNG and PDF."""
 
 from __future__ import annotations
@@ -11,8 +11,8 @@ import numpy as np
 import pytest
 
 from pbmorl.core.interface import Budget, RunResult
-from reproduce import plot_front
-from reproduce.plot_front import MAX_LEGEND, front_figure
+from reproduce.runs import plot_front
+from reproduce.runs.plot_front import MAX_LEGEND, front_figure
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
@@ -138,7 +138,7 @@ def test_default_output_is_git_ignored_and_printed(tmp_path, monkeypatch, capsys
 
 
 def test_an_edited_record_is_refused_with_the_grids_message(tmp_path, capsys):
-    from reproduce.store import RecordStore, RunSpec
+    from reproduce.grid.store import RecordStore, RunSpec
 
     spec = RunSpec("PBMORL", "MO-Swimmer-v2", "f1", 0, "smoke", 1000)
     result = _result("PBMORL", 0)

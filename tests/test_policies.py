@@ -14,8 +14,8 @@ import pytest
 from pbmorl.core.interface import Budget, RunResult
 from pbmorl.core.moppo import MOPPO, MOPPOConfig
 from pbmorl.core.recording import POLICY_TAG, RunRecorder, restore_policy
-from reproduce.runner import execute
-from reproduce.store import (
+from reproduce.grid.runner import execute
+from reproduce.grid.store import (
     POLICIES_FORMAT,
     RecordStore,
     RunSpec,

@@ -32,11 +32,11 @@ from pathlib import Path
 
 import pytest
 
-from reproduce.budgets import get_budget
-from reproduce.experiments import get_experiment
-from reproduce.go2_experiments import get_go2_experiment
-from reproduce.machine import machine_info as machine
-from reproduce.runner import RunSpec, execute
+from reproduce.go2.go2_experiments import get_go2_experiment
+from reproduce.grid.budgets import get_budget
+from reproduce.grid.experiments import get_experiment
+from reproduce.grid.machine import machine_info as machine
+from reproduce.grid.runner import RunSpec, execute
 
 ROOT = Path(__file__).resolve().parents[1]
 DATA = Path(__file__).parent / "data" / "records_before"
@@ -44,7 +44,7 @@ MACHINE = DATA / "MACHINE.json"  # the machine the fixtures were written on
 BASELINE = DATA / "BASELINE"  # the commit whose code wrote them
 TASKS = ("MO-Swimmer-v2", "MMSD-v1")
 TABLES = ("table6", "table7", "table8", "table10", "table12")
-# keys whose values are timings or where the run was made (reproduce.machine), not behaviour
+# keys whose values are timings or where the run was made (reproduce.grid.machine), not behaviour
 _TIMING = {"wall_time_s", "seconds", "elapsed_s", "time_s", "machine"}
 # config fields added after the fixtures were written, at the defaults that keep the behaviour
 # the fixtures recorded (MOPPOConfig's legged-robot options, issue 23): a record that has one

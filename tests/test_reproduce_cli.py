@@ -14,7 +14,10 @@ import time
 import pandas as pd
 import pytest
 
-from reproduce import check_outputs, cli, fig7, fig_common, plot_front, table7
+from reproduce import fig7, table7
+from reproduce.grid import cli
+from reproduce.report import check_outputs, fig_common, table_files
+from reproduce.runs import plot_front
 
 ARGS = ["--budget", "smoke", "--only", "MO-Swimmer-v2", "--workers", "1", "--no-progress"]
 
@@ -49,7 +52,7 @@ def test_each_cell_keeps_the_policy_that_set_its_eps_star(uninterrupted, tmp_pat
 
     import numpy as np
 
-    from reproduce import watch
+    from reproduce.runs import watch
     out = uninterrupted / "out_a" / "partial"
     seeds = pd.read_csv(out / "table7_seeds.csv")
     files = sorted((out / "policies" / "table7").glob("*.npz"))
@@ -72,7 +75,7 @@ def test_each_cell_keeps_the_policy_that_set_its_eps_star(uninterrupted, tmp_pat
 
 
 def test_figures_and_plot_front_draw_from_the_stored_records(uninterrupted, monkeypatch):
-    import reproduce.runner as runner
+    import reproduce.grid.runner as runner
 
     def no_new_runs(*_a, **_k):
         raise AssertionError("a figure reran a stored run")
@@ -112,7 +115,7 @@ def test_a_grid_killed_midway_resumes_to_the_same_table(uninterrupted):
 
 
 def test_no_run_tabulates_finished_records_only(uninterrupted, monkeypatch, tmp_path):
-    import reproduce.runner as runner
+    import reproduce.grid.runner as runner
 
     def no_new_runs(*_a, **_k):
         raise AssertionError("--no-run ran something")
@@ -144,17 +147,17 @@ def test_retire_partial_removes_only_that_outputs_partial_files(tmp_path):
              "fig1.png"]
     for n in names:
         (part / n).write_text("x")
-    removed = cli.retire_partial(str(tmp_path), "table1")
+    removed = table_files.retire_partial(str(tmp_path), "table1")
     assert sorted(os.path.basename(p) for p in removed) == ["table1.csv", "table1.md",
                                                              "table1_seeds.csv"]
     assert sorted(os.listdir(part)) == ["fig1.png", "table10.csv", "table10_signs.csv"]
-    assert cli.retire_partial(str(tmp_path / "nowhere"), "table1") == []
+    assert table_files.retire_partial(str(tmp_path / "nowhere"), "table1") == []
 
 
 def test_a_complete_grid_supersedes_its_partial_table(uninterrupted, monkeypatch, tmp_path):
     """--no-run over part of a grid writes out/partial/; the complete grid's table removes
     it, while a run restricted by --only (a different table) leaves it."""
-    import reproduce.runner as runner
+    import reproduce.grid.runner as runner
 
     def no_new_runs(*_a, **_k):
         raise AssertionError("ran a stored run")
@@ -163,14 +166,14 @@ def test_a_complete_grid_supersedes_its_partial_table(uninterrupted, monkeypatch
     out = tmp_path / "out"
     common = ["--budget", "smoke", "--workers", "1", "--no-progress",
               "--runs", str(uninterrupted / "runs_a"), "--out", str(out)]
-    assert cli.table_main(swimmer, [*common, "--no-run"]) == 0
+    assert table_files.table_main(swimmer, [*common, "--no-run"]) == 0
     assert fig_common.fig_main("fig7", "table7", "Fig. 7", fig7.draw,
                                [*ARGS, *common[5:], "--no-run"]) == 0
     partial = sorted(os.listdir(out / "partial"))
     assert "table7.md" in partial and "table7_signs.csv" in partial and "fig7.png" in partial
-    assert cli.table_main(swimmer, [*common, "--only", "MO-Swimmer-v2"]) == 0
+    assert table_files.table_main(swimmer, [*common, "--only", "MO-Swimmer-v2"]) == 0
     assert sorted(os.listdir(out / "partial")) == partial  # --only: not the whole grid
-    assert cli.table_main(swimmer, common) == 0
+    assert table_files.table_main(swimmer, common) == 0
     assert sorted(os.listdir(out / "partial")) == ["fig7.pdf", "fig7.png"]
     assert (out / "table7.md").exists() and "**Partial**" not in (out / "table7.md").read_text()
 
@@ -186,7 +189,7 @@ def _copy_records(src, dst, keep) -> None:
 def test_one_row_and_some_columns_train_only_those(uninterrupted, monkeypatch, tmp_path):
     """--preferences picks a task's row, --columns what trains: the other columns' records are
     tabulated beside it, a missing one stays missing (nothing else runs), outputs go to partial/."""
-    import reproduce.runner as runner
+    import reproduce.grid.runner as runner
     runs = tmp_path / "runs"
     _copy_records(uninterrupted / "runs_a", runs, keep=lambda p: f"{os.sep}RA{os.sep}" not in p)
     ran, real = [], runner.execute
@@ -223,7 +226,7 @@ def test_within_trains_only_the_runs_whose_estimate_fits(uninterrupted, monkeypa
                                                          capsys):
     """--within H starts a missing run only while its estimate (the plan's high figure) ends
     within H hours; the others are left for a later call, which the output says."""
-    from reproduce.plan import SpeedCheck
+    from reproduce.grid.plan import SpeedCheck
     runs = tmp_path / "runs"
     _copy_records(uninterrupted / "runs_a", runs,
                   keep=lambda p: f"{os.sep}RA{os.sep}" not in p and "PGMORL" not in p)

@@ -13,10 +13,8 @@ import pandas as pd
 import pytest
 
 from pbmorl.core.interface import Budget, RunResult
-from reproduce import registry
-from reproduce.budgets import get_budget
-from reproduce.go2_experiments import GO2_EXPERIMENTS, get_go2_experiment
-from reproduce.go2_tables import (
+from reproduce.go2.go2_experiments import GO2_EXPERIMENTS, get_go2_experiment
+from reproduce.go2.go2_tables import (
     Go2Context,
     claim_table,
     claims,
@@ -25,6 +23,8 @@ from reproduce.go2_tables import (
     to_latex,
     to_markdown,
 )
+from reproduce.grid import registry
+from reproduce.grid.budgets import get_budget
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
@@ -185,7 +185,7 @@ import os
 os.environ["MUJOCO_GL"] = "egl"
 import numpy as np
 from pbmorl.core.moppo import MOPPO, MOPPOConfig
-from reproduce.go2_render import policy_frames
+from reproduce.go2.go2_render import policy_frames
 t = MOPPO("Go2-v0", np.array([[0.5, 0.5]]), MOPPOConfig(num_envs=1, num_steps=32,
           num_minibatches=1, torch_threads=1), seed=0)
 frames, note = policy_frames(t.snapshot(0), (0.1, 0.2), width=64, height=48)
@@ -218,7 +218,7 @@ def test_table5_prints_both_objective_vectors(tmp_path):
 
 
 def test_rows_selects_by_algorithm_and_preference(tmp_path, capsys):
-    from reproduce.go2_tables import _selected, go2_table_main
+    from reproduce.go2.go2_tables import _selected, go2_table_main
 
     table1 = get_go2_experiment("table1")
     ppo = _selected(table1.rows, ["Scalarized-PPO"])

@@ -12,10 +12,10 @@ import pytest
 from scipy.stats import mannwhitneyu
 
 from pbmorl.core.interface import Budget, RunResult
-from reproduce import paper as paper_tables
-from reproduce.budgets import BUDGETS, get_budget, setting_of
-from reproduce.experiments import EXPERIMENTS, get_experiment
-from reproduce.tables import score, sign_checks, summarise, to_latex, to_markdown
+from reproduce.grid.budgets import BUDGETS, get_budget, setting_of
+from reproduce.grid.experiments import EXPERIMENTS, get_experiment
+from reproduce.report import paper as paper_tables
+from reproduce.report.tables import score, sign_checks, summarise, to_latex, to_markdown
 
 
 @pytest.mark.skipif(not os.path.isdir(paper_tables.SOURCE),

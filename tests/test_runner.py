@@ -18,8 +18,8 @@ import pytest
 
 from baselines.mompo import MOMPO
 from pbmorl.core.interface import AlgorithmBase, RunStoppedError
-from reproduce import registry, runner
-from reproduce.runner import GridError, RecordStore, RunSpec, execute, run_grid
+from reproduce.grid import registry, runner
+from reproduce.grid.runner import GridError, RecordStore, RunSpec, execute, run_grid
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 SWIM = {"num_envs": 2, "num_steps": 64, "num_minibatches": 4, "update_epochs": 1,
@@ -157,7 +157,7 @@ def test_truncated_or_mismatched_record_is_rerun(reference, tmp_path):
 
 def test_kill_midway_then_resume_gives_the_uninterrupted_records(reference, tmp_path):
     root, ref = reference
-    code = ("import sys; from tests.test_runner import GRID; from reproduce.runner import "
+    code = ("import sys; from tests.test_runner import GRID; from reproduce.grid.runner import "
             "run_grid\nif __name__ == '__main__': run_grid(GRID, sys.argv[1], workers=1, "
             "progress=False)")
     proc = subprocess.Popen([sys.executable, "-c", code, str(tmp_path)], cwd=ROOT)
@@ -187,7 +187,7 @@ def test_kill_midway_then_resume_gives_the_uninterrupted_records(reference, tmp_
 
 def test_two_drivers_never_run_the_same_spec(reference, tmp_path):
     root, ref = reference
-    code = ("import sys; from tests.test_runner import GRID; from reproduce import runner\n"
+    code = ("import sys; from tests.test_runner import GRID; from reproduce.grid import runner\n"
             "real = runner.execute\n"
             "def logged(spec, threads=1, **kw):\n"
             "    open(sys.argv[2], 'a').write(spec.spec_hash + '\\n')\n"
@@ -330,7 +330,7 @@ def test_runs_start_longest_first(tmp_path, monkeypatch):
 
 
 def test_cpu_shares_split_the_cpus_without_overlap():
-    from reproduce.runner import cpu_share
+    from reproduce.grid.pool import cpu_share
 
     assert [cpu_share([0, 1], 2, i) for i in range(2)] == [[0], [1]]
     assert [cpu_share([3, 1, 2, 0, 4], 2, i) for i in range(2)] == [[0, 1, 2], [3, 4]]
@@ -341,10 +341,10 @@ def test_cpu_shares_split_the_cpus_without_overlap():
 @pytest.mark.skipif(not hasattr(os, "sched_setaffinity") or len(os.sched_getaffinity(0)) < 2,
                     reason="needs Linux and 2 CPUs")
 def test_pool_workers_keep_to_their_share():
-    from reproduce.runner import _LocalPool
+    from reproduce.grid.pool import LocalPool
 
     cpus = sorted(os.sched_getaffinity(0))
-    pool = _LocalPool(2)
+    pool = LocalPool(2, runner.execute)
     try:
         seen = [pool.pool.submit(os.sched_getaffinity, 0).result(timeout=120) for _ in range(4)]
     finally:
@@ -356,7 +356,7 @@ def test_pool_workers_keep_to_their_share():
 def test_a_run_not_admitted_is_left_for_a_later_part(tmp_path):
     """``admit`` False: the run does not start, its result is None and it is counted as
     deferred; the admitted one runs and is stored."""
-    from reproduce.runner import RecordStore, RunSpec, run_grid
+    from reproduce.grid.runner import RecordStore, RunSpec, run_grid
     tiny = {"num_envs": 2, "num_steps": 64, "num_minibatches": 4, "update_epochs": 2,
             "torch_threads": 1}
     a, b = (RunSpec("MOMPO", "MO-Swimmer-v2", "f1", seed, "smoke", 64 * 2 * 2, {"moppo": tiny})

@@ -9,7 +9,7 @@ import os
 
 import pandas as pd
 
-from reproduce import check_outputs
+from reproduce.report import check_outputs
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 

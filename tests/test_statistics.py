@@ -1,6 +1,6 @@
-"""The tables' statistics (reproduce/tables.py): win / loss / level outcomes, their agreement with
-the paper's, the rank-sum p and the MMSD golden-point scoring, against hand-built per-seed frames
-and counts worked out by hand."""
+"""The tables' statistics (reproduce/report/tables.py): win / loss / level outcomes, their agreement
+with the paper's, the rank-sum p and the MMSD golden-point scoring, against hand-built per-seed
+frames and counts worked out by hand."""
 
 from __future__ import annotations
 
@@ -12,9 +12,9 @@ import pytest
 
 from envs.mmsd_golden import golden_point
 from pbmorl.core.interface import Budget, RunResult
-from reproduce.budgets import get_budget
-from reproduce.experiments import EXPERIMENTS
-from reproduce.tables import (
+from reproduce.grid.budgets import get_budget
+from reproduce.grid.experiments import EXPERIMENTS
+from reproduce.report.tables import (
     min_rank_sum_p,
     outcome,
     score,

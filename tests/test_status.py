@@ -11,7 +11,7 @@ import sys
 
 import pytest
 
-from reproduce import status
+from reproduce.grid import status
 
 
 def _touch(path, text="{}"):

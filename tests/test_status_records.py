@@ -11,8 +11,8 @@ import numpy as np
 import pytest
 
 from pbmorl.core.interface import RunResult
-from reproduce import status
-from reproduce.store import RecordStore, RunSpec
+from reproduce.grid import status
+from reproduce.grid.store import RecordStore, RunSpec
 
 
 def _spec(pref: str) -> RunSpec:

@@ -14,10 +14,10 @@ from toy_peer import ToyConfig, ToyPeer, toy_weight
 from pbmorl.core.archive import nondominated_mask
 from pbmorl.core.interface import AlgorithmBase, Budget
 from pbmorl.core.moppo import MOPPO, MOPPOConfig
-from reproduce import registry
-from reproduce.budgets import get_budget
-from reproduce.experiments import Column, Experiment, budget_spec
-from reproduce.runner import RunSpec, execute
+from reproduce.grid import registry
+from reproduce.grid.budgets import get_budget
+from reproduce.grid.experiments import Column, Experiment, budget_spec
+from reproduce.grid.runner import RunSpec, execute
 
 TINY = {"num_envs": 2, "num_steps": 32, "num_minibatches": 4, "update_epochs": 2,
         "torch_threads": 1}

@@ -7,7 +7,7 @@ import os
 import pandas as pd
 import pytest
 
-from reproduce import verdict
+from reproduce.report import verdict
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 

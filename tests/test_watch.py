@@ -19,10 +19,10 @@ import envs
 from baselines.ra import RA
 from pbmorl.core.interface import Budget, RunResult
 from pbmorl.core.metrics import epsilon
-from reproduce import watch
-from reproduce.runner import execute
-from reproduce.store import RecordStore, RunSpec, write_policies
-from reproduce.video import mp4_backend
+from reproduce.grid.runner import execute
+from reproduce.grid.store import RecordStore, RunSpec, write_policies
+from reproduce.runs import watch
+from reproduce.runs.video import mp4_backend
 
 TINY = {"num_envs": 2, "num_steps": 32, "num_minibatches": 4, "update_epochs": 1,
         "torch_threads": 1}

@@ -14,8 +14,8 @@ import pytest
 from pbmorl.algorithm import PBMORL
 from pbmorl.core.decision import SimulatedDM, prefers_objective
 from pbmorl.core.interface import Budget
-from reproduce import watch
-from reproduce.policy_files import policies_path, save_run
+from reproduce.grid.policy_files import policies_path, save_run
+from reproduce.runs import watch
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 TINY = {"moppo": {"num_envs": 2, "num_steps": 32, "num_minibatches": 4, "update_epochs": 2,

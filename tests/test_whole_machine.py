@@ -17,11 +17,11 @@ import pytest
 from envs.batched import default_threads
 from pbmorl.core.moppo import MOPPO, MOPPOConfig
 from pbmorl.core.moppo.execution import update_threads, updating_in_threads
-from reproduce import cli
-from reproduce.budgets import get_budget
-from reproduce.experiments import get_experiment
-from reproduce.plan import SpeedCheck, per_run_lines
-from reproduce.runner import execute, run_grid
+from reproduce.grid import cli
+from reproduce.grid.budgets import get_budget
+from reproduce.grid.experiments import get_experiment
+from reproduce.grid.plan import SpeedCheck, per_run_lines
+from reproduce.grid.runner import execute, run_grid
 from tests.test_records_unchanged import _strip  # records without timings and machine
 
 

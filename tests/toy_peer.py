@@ -1,5 +1,5 @@
 """A toy peer (for ``tests/test_toy_peer.py``): all that adding an algorithm to the suite takes is
-a file like this one and one ``reproduce.registry.register(ToyPeer)`` line.
+a file like this one and one ``reproduce.grid.registry.register(ToyPeer)`` line.
 
 It trains one MOPPO policy on a fixed weight for the whole budget, on the run skeleton of
 :mod:`pbmorl.core.run`, and offers every evaluation to the EP.

@@ -15,7 +15,7 @@ another run (algorithm, task, seed, budget, config) or by other code: the identi
 fingerprint of the suite's source files, so a resumed record never mixes two code versions.
 
 Checkpoints are pickles: load only your own (the runner keeps them in a cache folder outside the
-work tree, :mod:`reproduce.checkpoint_cache`, and removes each one when its record is written).
+work tree, :mod:`reproduce.grid.checkpoint_cache`, and removes each one when its record is written).
 """
 
 from __future__ import annotations

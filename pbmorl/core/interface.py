@@ -89,7 +89,7 @@ class RunResult:
             records stay byte-identical): per EP member, in ``ep_objectives`` order, the arrays
             of its policy (a MOPPO slot snapshot, :func:`pbmorl.core.recording.slot_snapshots`) or
             None where none was kept; None when the run kept none.
-            :meth:`reproduce.store.RecordStore.save` writes them beside the record
+            :meth:`reproduce.grid.store.RecordStore.save` writes them beside the record
             (``<record>.policies.npz``); a loaded record has None.
     """
 

@@ -3,8 +3,8 @@
 Every algorithm's bar is :func:`progress_bar`'s. Inside :func:`progress_reported_to` each bar the
 process makes also passes (units done, units in all) to a sink on every update, whether or not it
 is shown: the grid runner gives each run in a worker process a sink that writes a small progress
-file, which the driver's grid bar reads (:mod:`reproduce.grid_progress`). A process runs one run
-at a time, so one sink per process suffices.
+file, which the driver's grid bar reads (:mod:`reproduce.grid.grid_progress`). A process runs one
+run at a time, so one sink per process suffices.
 """
 
 from __future__ import annotations

@@ -1,0 +1,430 @@
+"""What a grid costs before it runs (issue 21, item 5): ``python -m reproduce.<name> --plan``.
+
+The plan lists the grid's runs per column (K policies in parallel, the per-policy budget B, the
+training env steps each run spends under the budget's protocol, :attr:`RunSpec.total_env_steps`),
+counts the runs whose record is already present as done (they are loaded, not retrained), and
+estimates the wall time of the rest from a short speed check on this machine:
+
+The whole check runs on one core (a grid runs one run per core, and physics threads follow the
+usable CPUs).
+
+- **Task speed**: one real MOPPO iteration of K slots (the run's K, its MOPPO settings on its
+  task), training and its evaluation timed apart: training env steps per second, evaluation env
+  steps per second, and the evaluation steps per training step. K matters: batching K slots of
+  few copies is much cheaper per step than one slot, of many copies hardly (the smoke budget's
+  2 copies a slot against go2-walk's 256), so a factor measured at one K does not carry over.
+- **Algorithm factor**: each algorithm of the pending runs runs once, for real
+  (:func:`reproduce.grid.runner.execute`, no record written), as its column at the ``smoke`` budget
+  on the cheapest task of each task kind it has (``probe``). Its factor is the probe's wall time
+  over what MOPPO with the probe's K would take for the probe's training and evaluation steps there;
+  its evaluation share is the probe's evaluation steps per training step over that MOPPO's.
+
+A pending run on task t is then estimated as
+``factor × (train / train_rate_t + eval / eval_rate_t)`` with ``train`` its training env steps and
+``eval = train × share × eval-per-train_t`` (the algorithm's evaluation share moved to task t by
+MOPPO's). The speed check evaluates untrained policies, which fall early on tasks that terminate
+(the Go2, Hopper, Walker2d, Ant, Humanoid), so the plan gives two figures: evaluation episodes as
+short as in the check (``low``), and every test episode running to the horizon (``high``, what
+policies that learned to walk or stand cost; on tasks that never terminate early both agree).
+Runs are scheduled longest-first over the workers (one core each): on this machine over
+``--workers`` (default its usable CPUs), and with ``--cores N`` over an N-core Ray cluster too
+(Graham's LPT rule, makespan at most 4/3 of the optimum; Graham 1969, "Bounds on
+multiprocessing timing anomalies").
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import time
+from collections.abc import Iterator, Sequence
+from contextlib import contextmanager
+from dataclasses import dataclass, field
+
+import envs
+from envs.batched import default_threads
+from reproduce.grid import registry
+from reproduce.grid.store import RecordStore, RunSpec
+
+__all__ = ["PlannedRun", "ColumnCost", "Speed", "Probe", "SpeedCheck", "plan_runs",
+           "column_costs", "moppo_speed", "speed_check", "one_core", "estimate_s", "schedule",
+           "format_plan", "brief", "per_run_lines"]
+
+CHECK_S = 10.0  # the speed check's time box (seconds); a probe started before it ends finishes
+
+
+@dataclass(frozen=True)
+class PlannedRun:
+    """One run of the grid: its column (or Go2 row) ``label``, its ``spec``, the same column at
+    the smoke budget (``probe``, what the speed check runs) and whether its record is present."""
+
+    label: str
+    spec: RunSpec
+    probe: RunSpec
+    done: bool = False
+
+
+@dataclass(frozen=True)
+class ColumnCost:
+    """A column's runs: how many, how many done, its K and B values and its training env steps
+    (all runs, and the runs still to train)."""
+
+    label: str
+    algorithm: str
+    runs: int
+    done: int
+    ks: tuple[int, ...]
+    bs: tuple[int, ...]
+    env_steps: int
+    pending_env_steps: int
+
+
+@dataclass(frozen=True)
+class Speed:
+    """One measured MOPPO iteration of ``K`` slots on ``task``: training and evaluation each
+    timed (seconds) with their env steps, and ``full_eval_steps``, the evaluation steps of
+    policies whose every test episode runs to the horizon (K × episodes × horizon)."""
+
+    task: str
+    K: int
+    train_seconds: float
+    train_steps: int
+    eval_seconds: float
+    eval_steps: int
+    full_eval_steps: int
+
+    @property
+    def train_rate(self) -> float:
+        """Training env steps per second."""
+        return self.train_steps / max(self.train_seconds, 1e-9)
+
+    @property
+    def eval_rate(self) -> float:
+        """Evaluation env steps per second (the training rate where none were measured)."""
+        if self.eval_steps == 0:
+            return self.train_rate
+        return self.eval_steps / max(self.eval_seconds, 1e-9)
+
+    def eval_per_train(self, full: bool = False) -> float:
+        """Evaluation env steps per training step: as measured, or (``full``) at the horizon."""
+        return (self.full_eval_steps if full else self.eval_steps) / max(self.train_steps, 1)
+
+    def seconds(self, train: float, evals: float) -> float:
+        """MOPPO's wall seconds for ``train`` training and ``evals`` evaluation env steps."""
+        return train / self.train_rate + evals / self.eval_rate
+
+
+@dataclass(frozen=True)
+class Probe:
+    """One real run of an algorithm (its smoke-budget spec) and what it cost."""
+
+    spec: RunSpec
+    seconds: float
+    train_steps: int
+    eval_steps: int
+
+
+@dataclass
+class SpeedCheck:
+    """The speed check's measurements: MOPPO per (task, MOPPO settings, K) and a probe per
+    (algorithm, task kind); ``seconds`` it took."""
+
+    speeds: dict[tuple[str, str, int], Speed] = field(default_factory=dict)
+    probes: dict[tuple[str, str], Probe] = field(default_factory=dict)
+    seconds: float = 0.0
+    whole_machine: bool = False  # measured as a --whole-machine grid runs, not on one core
+
+    @property
+    def where(self) -> str:
+        """Where the check ran, in words."""
+        return ("on the whole machine (every usable CPU, update in 2 threads)"
+                if self.whole_machine else "on one core of this machine")
+
+
+def plan_runs(items: Sequence[tuple[str, RunSpec, RunSpec]], root: str) -> list[PlannedRun]:
+    """The grid's unique runs (first label wins) from (label, spec, probe) triples, each marked
+    done when its record file is present under ``root``."""
+    store, seen = RecordStore(root), {}
+    for label, spec, probe in items:
+        if spec not in seen:
+            seen[spec] = PlannedRun(label, spec, probe, os.path.exists(store.path(spec)))
+    return list(seen.values())
+
+
+def column_costs(runs: Sequence[PlannedRun]) -> list[ColumnCost]:
+    """One :class:`ColumnCost` per label, in the grid's order."""
+    out: dict[str, list[PlannedRun]] = {}
+    for r in runs:
+        out.setdefault(r.label, []).append(r)
+    costs = []
+    for label, rs in out.items():
+        ks = sorted({registry.parallel_policies(r.spec.algorithm, r.spec.task_id, r.spec.config)
+                     for r in rs})
+        costs.append(ColumnCost(label, rs[0].spec.algorithm, len(rs), sum(r.done for r in rs),
+                                tuple(ks), tuple(sorted({r.spec.env_steps for r in rs})),
+                                sum(r.spec.total_env_steps for r in rs),
+                                sum(r.spec.total_env_steps for r in rs if not r.done)))
+    return costs
+
+
+def _moppo_of(spec: RunSpec, runs: Sequence[PlannedRun]) -> dict:
+    """The MOPPO settings a spec trains with: its own, else (MOIA, PD-MORL) another run's on
+    the same task, else the task defaults."""
+    if "moppo" in spec.config:
+        return dict(spec.config["moppo"])
+    for r in runs:
+        if r.spec.task_id == spec.task_id and "moppo" in r.spec.config:
+            return dict(r.spec.config["moppo"])
+    return {}
+
+
+def _key(spec: RunSpec, runs: Sequence[PlannedRun]) -> tuple[str, str, int]:
+    """(task, MOPPO settings as JSON, K): what a spec's MOPPO speed is measured with."""
+    K = registry.parallel_policies(spec.algorithm, spec.task_id, spec.config)
+    return spec.task_id, json.dumps(_moppo_of(spec, runs), sort_keys=True), K
+
+
+def moppo_speed(task: str, moppo: dict, K: int = 1, seed: int = 0) -> Speed:
+    """Time one MOPPO iteration of ``K`` slots (all on the first objective) on ``task`` with the
+    MOPPO overrides ``moppo``: its training, then its evaluation; the trainer's construction is
+    not timed."""
+    import numpy as np
+    import torch
+
+    from pbmorl.core.moppo import MOPPO, MOPPOConfig
+
+    spec = envs.task_spec(task)
+    cfg = MOPPOConfig(**moppo).resolve(task)
+    before = torch.get_num_threads()
+    torch.set_num_threads(cfg.torch_threads or 1)
+    try:
+        trainer = MOPPO(task, np.tile(np.eye(spec.n_obj)[:1], (K, 1)), cfg, seed=seed,
+                        total_iterations=1)
+        t0 = time.perf_counter()
+        trainer.train_iteration()
+        t1 = time.perf_counter()
+        _, eval_steps = trainer.evaluate()
+        t2 = time.perf_counter()
+    finally:
+        torch.set_num_threads(before)
+    return Speed(task, K, t1 - t0, int(trainer.steps_per_iteration), t2 - t1, int(eval_steps),
+                 K * int(cfg.eval_episodes) * int(spec.horizon))
+
+
+def _probe_tasks(runs: Sequence[PlannedRun], check: SpeedCheck) -> list[tuple[tuple[str, str],
+                                                                              RunSpec]]:
+    """Per (algorithm, task kind) of the pending runs: the probe spec on the kind's cheapest task
+    (fewest measured MOPPO seconds per training step, evaluation included). Every algorithm's
+    cheapest probe comes first, then the other kinds', each group cheapest first."""
+    best: dict[tuple[str, str], tuple[float, RunSpec]] = {}
+    for r in runs:
+        if r.done:
+            continue
+        speed = check.speeds[_key(r.spec, runs)]
+        cost = speed.seconds(1.0, speed.eval_per_train())
+        key = (r.spec.algorithm, envs.task_spec(r.spec.task_id).kind)
+        if key not in best or cost < best[key][0]:
+            best[key] = (cost, r.probe)
+    order = sorted(best, key=lambda k: best[k][0])
+    first = {k[0]: k for k in reversed(order)}  # each algorithm's cheapest pair
+    ranked = [k for k in order if first[k[0]] == k] + [k for k in order if first[k[0]] != k]
+    return [(k, best[k][1]) for k in ranked]
+
+
+@contextmanager
+def one_core() -> Iterator[None]:
+    """Run the body on one CPU (the first this process may use), as a grid's worker does: the
+    grid runs one run per core, so a run measured on two cores would look up to twice as fast
+    as it runs there (physics threads follow the usable CPUs). No-op where affinity is not
+    supported."""
+    try:
+        allowed = os.sched_getaffinity(0)
+    except AttributeError:  # not on Linux
+        yield
+        return
+    os.sched_setaffinity(0, {min(allowed)})
+    try:
+        yield
+    finally:
+        os.sched_setaffinity(0, allowed)
+
+
+def speed_check(runs: Sequence[PlannedRun], seconds: float = CHECK_S,
+                whole_machine: bool = False) -> SpeedCheck:
+    """Measure MOPPO on every (task, settings, K) of the pending runs, then probe each
+    (algorithm, task kind): every algorithm's cheapest pair, then the others, fastest first,
+    until ``seconds`` have passed since the probes began (an unprobed pair borrows its
+    algorithm's other probe); all on one core (:func:`one_core`), or, with ``whole_machine``,
+    as such a grid runs: on every usable CPU with MOPPO's update in two threads
+    (:mod:`pbmorl.core.moppo.execution`)."""
+    if whole_machine:
+        from pbmorl.core.moppo.execution import updating_in_threads
+
+        with updating_in_threads(2 if default_threads() >= 2 else 1):
+            return _speed_check(runs, seconds, whole_machine=True)
+    with one_core():
+        return _speed_check(runs, seconds)
+
+
+def _speed_check(runs: Sequence[PlannedRun], seconds: float,
+                 whole_machine: bool = False) -> SpeedCheck:
+    from reproduce.grid.runner import execute
+
+    t0, check = time.perf_counter(), SpeedCheck(whole_machine=whole_machine)
+    pending = [r for r in runs if not r.done]
+    for r in pending + [_as_planned(r) for r in pending]:
+        key = _key(r.spec, runs)
+        if key not in check.speeds:
+            check.speeds[key] = moppo_speed(key[0], json.loads(key[1]), key[2])
+    algorithms = len({r.spec.algorithm for r in pending})
+    t_probes = time.perf_counter()
+    for i, (key, spec) in enumerate(_probe_tasks(runs, check)):
+        # each algorithm's cheapest probe (the first ones) always runs; the rest in the time box
+        if i >= algorithms and time.perf_counter() - t_probes > seconds:
+            break
+        t1 = time.perf_counter()
+        result = execute(spec, whole_machine=whole_machine)
+        check.probes[key] = Probe(spec, time.perf_counter() - t1, int(result.train_env_steps),
+                                  int(result.eval_env_steps))
+    check.seconds = time.perf_counter() - t0
+    return check
+
+
+def _as_planned(run: PlannedRun) -> PlannedRun:
+    """The probe of ``run`` as a planned run of its own (its MOPPO settings are measured too)."""
+    return PlannedRun(run.label, run.probe, run.probe)
+
+
+def _factor(probe: Probe | None, check: SpeedCheck, runs: Sequence[PlannedRun]
+            ) -> tuple[float, float]:
+    """(wall-time factor, evaluation share) of a probe against MOPPO of its K on its task."""
+    if probe is None:
+        return 1.0, 1.0
+    speed = check.speeds[_key(probe.spec, runs)]
+    share = (probe.eval_steps / max(probe.train_steps, 1)) / max(speed.eval_per_train(), 1e-9)
+    moppo_s = speed.seconds(probe.train_steps, probe.eval_steps)
+    return probe.seconds / max(moppo_s, 1e-9), share
+
+
+def estimate_s(run: PlannedRun, check: SpeedCheck, runs: Sequence[PlannedRun],
+               full_eval: bool = False) -> float:
+    """The estimated wall seconds of ``run`` on one core, or on the whole machine where the
+    check was made so (module docstring): test episodes as
+    short as in the speed check, or (``full_eval``) all running to the horizon; 0 when done."""
+    if run.done:
+        return 0.0
+    spec = run.spec
+    kind = envs.task_spec(spec.task_id).kind
+    probe = check.probes.get((spec.algorithm, kind)) or next(
+        (p for (a, _), p in check.probes.items() if a == spec.algorithm), None)
+    factor, share = _factor(probe, check, runs)
+    speed = check.speeds[_key(spec, runs)]
+    train = spec.total_env_steps
+    return factor * speed.seconds(train, train * share * speed.eval_per_train(full_eval))
+
+
+def schedule(durations: Sequence[float], cores: int) -> tuple[float, list[list[int]]]:
+    """Longest-first (LPT) over ``cores`` workers: each job, longest first (ties in input order),
+    goes to the worker that frees first (lowest index on ties). Returns the makespan and each
+    worker's job indices.
+
+    Raises:
+        ValueError: ``cores`` below 1.
+    """
+    if cores < 1:
+        raise ValueError(f"cores must be >= 1, got {cores}")
+    loads, jobs = [0.0] * cores, [[] for _ in range(cores)]
+    for i in sorted(range(len(durations)), key=lambda j: -durations[j]):
+        w = min(range(cores), key=lambda c: loads[c])
+        loads[w] += durations[i]
+        jobs[w].append(i)
+    return max(loads), jobs
+
+
+def _hms(s: float) -> str:
+    s = int(round(s))
+    return f"{s // 3600}:{s % 3600 // 60:02d}:{s % 60:02d}"
+
+
+def brief(name: str, runs: Sequence[PlannedRun]) -> str:
+    """The short block printed before a grid starts: runs, done, env steps per column."""
+    lines = [f"{name} plan: {len(runs)} runs, {sum(r.done for r in runs)} done (records "
+             f"present, loaded), {sum(not r.done for r in runs)} to train"]
+    for c in column_costs(runs):
+        ks = "/".join(map(str, c.ks))
+        bs = "/".join(f"{b:,}" for b in c.bs)
+        lines.append(f"  {c.label}: {c.runs} runs ({c.done} done), K = {ks}, B = {bs}, "
+                     f"{c.env_steps:,} training env steps ({c.pending_env_steps:,} to train)")
+    return "\n".join(lines)
+
+
+def format_plan(name: str, runs: Sequence[PlannedRun], check: SpeedCheck, workers: int,
+                cores: int | None = None) -> str:
+    """The whole plan: :func:`brief`, the speed check's measurements, each column's estimated
+    core time and the estimated wall time over ``workers`` here and ``cores`` on Ray, each as
+    low–high (test episodes as short as in the speed check – all at the horizon)."""
+    low = [estimate_s(r, check, runs) for r in runs]
+    high = [estimate_s(r, check, runs, full_eval=True) for r in runs]
+    lines = [brief(name, runs), f"speed check ({check.seconds:.1f} s {check.where}):"]
+    grid = {_key(r.spec, runs) for r in runs if not r.done}
+    for key, s in sorted(check.speeds.items()):
+        task, settings, K = key
+        whose = ("the grid's runs" if key in grid else "the smoke probes") + ": " + (
+            _settings(settings) or "task defaults")
+        lines.append(f"  MOPPO {task}, K = {K} ({whose}): training {s.train_rate:,.0f} env "
+                     f"steps/s, evaluation {s.eval_rate:,.0f} env steps/s, "
+                     f"{s.eval_per_train():.2f} evaluation steps per training step "
+                     f"({s.eval_per_train(True):.2f} at the horizon)")
+    for (alg, kind), p in sorted(check.probes.items()):
+        factor, share = _factor(p, check, runs)
+        lines.append(f"  {alg} ({kind}, probed on {p.spec.task_id}): {p.seconds:.1f} s, "
+                     f"×{factor:.2f} MOPPO's time, ×{share:.2f} its evaluation share")
+    per: dict[str, list[float]] = {}
+    for r, lo, hi in zip(runs, low, high, strict=True):
+        acc = per.setdefault(r.label, [0.0, 0.0])
+        acc[0], acc[1] = acc[0] + lo, acc[1] + hi
+    lines.append("estimated core time per column (test episodes as in the check – at the "
+                 "horizon): " + "; ".join(f"{k} {_span(*v)}" for k, v in per.items()))
+    lines += per_run_lines(runs, low, high, check.whole_machine)
+    here = _span(schedule(low, workers)[0], schedule(high, workers)[0])
+    lines.append(f"estimated wall time on this machine ({workers} worker(s)): {here} "
+                 f"(total core time {_span(sum(low), sum(high))})")
+    if cores is not None:
+        ray = _span(schedule(low, cores)[0], schedule(high, cores)[0])
+        lines.append(f"estimated wall time on a {cores}-core Ray cluster (one core a run, "
+                     f"longest first): {ray}")
+    return "\n".join(lines)
+
+
+def _settings(settings: str) -> str:
+    """MOPPO settings (JSON) as ``k=v`` pairs, without the thread count (the same for all)."""
+    d = {k: v for k, v in json.loads(settings).items() if k != "torch_threads"}
+    return ", ".join(f"{k}={v}" for k, v in sorted(d.items()))
+
+
+def per_run_lines(runs: Sequence[PlannedRun], low: Sequence[float], high: Sequence[float],
+                  whole_machine: bool = False) -> list[str]:
+    """The pending runs, longest first, one line per (column, task, estimate): which
+    preferences and seeds, and the estimate of each (low – high) on one core, or on the whole
+    machine."""
+    groups: dict[tuple[str, str, float, float], list[PlannedRun]] = {}
+    for r, lo, hi in zip(runs, low, high, strict=True):
+        if not r.done:
+            groups.setdefault((r.label, r.spec.task_id, round(lo), round(hi)), []).append(r)
+    if not groups:
+        return ["no run left to train"]
+    each = "the whole machine each" if whole_machine else "one core each"
+    lines = [f"runs left, longest first ({each}; test episodes as in the check – at the "
+             "horizon):"]
+    for (label, task, lo, hi), rs in sorted(groups.items(), key=lambda g: (-g[0][3], g[0][:2])):
+        prefs = ",".join(dict.fromkeys(r.spec.preference for r in rs))
+        seeds = ",".join(map(str, sorted({r.spec.seed for r in rs})))
+        lines.append(f"  {label} {task} {prefs} seeds {seeds} ({len(rs)} run"
+                     f"{'s' if len(rs) > 1 else ''}): {_span(lo, hi)} each")
+    return lines
+
+
+def _span(low: float, high: float) -> str:
+    """``h:mm:ss``, or ``low – high`` where they differ."""
+    a, b = _hms(low), _hms(high)
+    return a if a == b else f"{a} – {b}"
