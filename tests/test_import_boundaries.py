@@ -60,6 +60,28 @@ def test_layer_imports_only_downward(package: str, allowed: tuple[str, ...]) -> 
     assert _crossings(package, allowed, OURS) == []
 
 
+BELOW = ("pbmorl", "baselines", "envs")
+
+
+@pytest.mark.parametrize("room, allowed", [
+    ("reproduce/grid", ("reproduce.grid", *BELOW)),
+    ("reproduce/report", ("reproduce.report", "reproduce.grid", *BELOW)),
+    ("reproduce/runs", ("reproduce.runs", "reproduce.report", "reproduce.grid", *BELOW)),
+    ("reproduce/go2", ("reproduce.go2", "reproduce.runs", "reproduce.report", "reproduce.grid",
+                       *BELOW)),
+    ("reproduce/bench", ("reproduce.bench", "reproduce.grid", *BELOW)),
+])
+def test_reproduce_rooms_import_only_what_their_init_says(room: str, allowed: tuple[str, ...]
+                                                          ) -> None:
+    """Inside reproduce/, each room imports only the rooms its ``__init__`` docstring names
+    (the entry and command modules on top import any of them)."""
+    assert _crossings(room, allowed, OURS) == []
+    doc = ast.get_docstring(ast.parse((ROOT / room / "__init__.py").read_text()))
+    assert doc is not None and len(doc.splitlines()) == 2  # what lives there; what it may import
+    named = [a for a in allowed if a.startswith("reproduce.") and a != room.replace("/", ".")]
+    assert all(a in doc.splitlines()[1] for a in named)
+
+
 def test_the_walker_sees_a_crossing() -> None:
     """The check itself: a module of PBMORL's method does import the method (not only the core)."""
     found = _imports(ROOT / "pbmorl" / "algorithm.py")

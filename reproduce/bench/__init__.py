@@ -1,3 +1,2 @@
-"""Benchmarks and checks: speed benchmarks, the learning, peers and envs checks, PBMORL against RA.
-May import reproduce.grid (and pbmorl, baselines, envs); not report, go2, runs or the entry
-modules."""
+"""Benchmarks and checks: speed, the learning, peers and envs checks, PBMORL against RA, physics.
+May import reproduce.grid (and pbmorl, baselines, envs); not report, go2, runs or entry modules."""

@@ -1,3 +1,2 @@
-"""Running grids: budgets, experiments, the registry, the runner and its pool, records, plans,
-status. May import pbmorl, baselines and envs only: nothing else of reproduce (every other room
-builds on it)."""
+"""Running grids: budgets, experiments, registry, runner and pool, records, plan, status, the CLI.
+May import pbmorl, baselines and envs only, nothing else of reproduce (the rooms build on it)."""
