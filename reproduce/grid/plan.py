@@ -42,7 +42,6 @@ from contextlib import contextmanager
 from dataclasses import dataclass, field
 
 import envs
-from envs.batched import default_threads
 from reproduce.grid import registry
 from reproduce.grid.store import RecordStore, RunSpec
 
@@ -258,9 +257,9 @@ def speed_check(runs: Sequence[PlannedRun], seconds: float = CHECK_S,
     as such a grid runs: on every usable CPU with MOPPO's update in two threads
     (:mod:`pbmorl.core.moppo.execution`)."""
     if whole_machine:
-        from pbmorl.core.moppo.execution import updating_in_threads
+        from pbmorl.core.moppo.execution import updating_in_threads, whole_machine_update_threads
 
-        with updating_in_threads(2 if default_threads() >= 2 else 1):
+        with updating_in_threads(whole_machine_update_threads()):
             return _speed_check(runs, seconds, whole_machine=True)
     with one_core():
         return _speed_check(runs, seconds)

@@ -113,7 +113,7 @@ def execute(spec: RunSpec, threads: int = 1, checkpoint: str | None = None,
     import torch
     from threadpoolctl import threadpool_limits
 
-    from pbmorl.core.moppo.execution import updating_in_threads
+    from pbmorl.core.moppo.execution import updating_in_threads, whole_machine_update_threads
 
     registry.check_run(spec.algorithm, spec.task_id, spec.preference)
     cls = registry.algorithm_class(spec.algorithm)
@@ -126,7 +126,7 @@ def execute(spec: RunSpec, threads: int = 1, checkpoint: str | None = None,
                  if checkpoint_every_s is None else checkpoint_every_s)
         kwargs["checkpoint"] = _checkpoint(spec, checkpoint, every)
     before = torch.get_num_threads()
-    update = 2 if whole_machine and default_threads() >= 2 else 1
+    update = whole_machine_update_threads() if whole_machine else 1
     try:
         torch.set_num_threads(threads)
         with threadpool_limits(limits=threads), updating_in_threads(update):

@@ -15,7 +15,7 @@ from __future__ import annotations
 from collections.abc import Iterator
 from contextlib import contextmanager
 
-__all__ = ["update_threads", "updating_in_threads"]
+__all__ = ["update_threads", "updating_in_threads", "whole_machine_update_threads"]
 
 _update_threads = 1
 
@@ -23,6 +23,14 @@ _update_threads = 1
 def update_threads() -> int:
     """The update threads a MOPPO trainer built now starts with (1 unless set)."""
     return _update_threads
+
+
+def whole_machine_update_threads() -> int:
+    """The update threads of a run on the whole machine: 2 where this process may use two CPUs
+    or more, else 1."""
+    from envs.batched import default_threads
+
+    return 2 if default_threads() >= 2 else 1
 
 
 @contextmanager
