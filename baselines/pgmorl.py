@@ -30,7 +30,7 @@ replacement beyond the per-bucket top 2.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, Literal
 
 import numpy as np
 from scipy.optimize import least_squares
@@ -41,7 +41,7 @@ from pbmorl.core.checkpoint import Checkpoint
 from pbmorl.core.interface import AlgorithmBase, Budget, RunResult
 from pbmorl.core.metrics import hypervolume, sparsity
 from pbmorl.core.moppo import MOPPO, MOPPOConfig, WithMOPPO
-from pbmorl.core.recording import RunRecorder, slot_snapshots
+from pbmorl.core.recording import WHEN_SET, RunRecorder, slot_snapshots
 from pbmorl.core.run import (
     Resumable,
     checkpointed_units,
@@ -150,15 +150,27 @@ def greedy_select(pred: np.ndarray, front: np.ndarray, k: int, alpha: float) -> 
 @dataclass(frozen=True)
 class PGMORLConfig(WithMOPPO):
     """Attributes: warm-up grid H; warm-up and generation shares of the budget (None: PGMORL's per
-    task); candidates per policy; sparsity weight α (None: PGMORL's); MOPPO; simulator options."""
+    task); candidates per policy; sparsity weight α (None: PGMORL's); ``evaluation``:
+    ``"iteration"`` (PGMORL's: every iteration's policies are evaluated and offered to the EP)
+    or ``"generation"`` (only the last iteration of the warm-up and of each generation, the
+    points the prediction model and the buffers read; the suite's setting for the Go2 at
+    ``go2-8m``, issue 33, where evaluation took about 0.3 of a run's wall time); MOPPO;
+    simulator options."""
 
     weight_divisions: int = 5
     warmup_share: float | None = None
     generation_share: float | None = None
     n_candidates: int = 7
     alpha: float | None = None
+    evaluation: Literal["iteration", "generation"] = field(default="iteration",
+                                                           metadata=WHEN_SET)
     moppo: MOPPOConfig = field(default_factory=MOPPOConfig)
     env_options: dict[str, Any] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        if self.evaluation not in ("iteration", "generation"):
+            raise ValueError("evaluation must be 'iteration' or 'generation', got "
+                             f"{self.evaluation!r}")
 
 
 @dataclass(eq=False)
@@ -181,10 +193,19 @@ class _Evolution(Resumable):
     bar: Any = None  # the progress bar and the recorder's slot snapshots: remade, not pickled
     keep: Any = None
 
-    def train(self, n: int) -> np.ndarray:
-        """``n`` recorded MOPPO iterations of every task; the objectives after the last, (K, m)."""
+    def train(self, n: int, evaluate: bool = True) -> np.ndarray | None:
+        """``n`` recorded MOPPO iterations of every task (under ``evaluation="generation"``
+        only the last evaluated); the objectives after the last, (K, m). ``evaluate=False``
+        (one warm-up iteration inside the warm-up, ``"generation"``): train only, None."""
+        every = self.cfg.evaluation == "iteration"
+        if not evaluate and not every:
+            self.trainer.train_iteration()
+            self.rec.train_env_steps += self.trainer.steps_per_iteration
+            self.bar.update()
+            self.it += 1
+            return None
         step = train_recorded(self.trainer, self.rec, n, first=self.it, bar=self.bar,
-                              snapshot=self.keep)
+                              snapshot=self.keep, evaluate_all=every)
         self.it += n
         return step.objectives
 
@@ -234,6 +255,19 @@ class PGMORL(AlgorithmBase):
     parallel = True
     checkpoints = True
 
+    @classmethod
+    def evaluated_share(cls, task_id: str, budget: Budget,
+                        config: dict[str, Any] | None = None) -> float:
+        """1, or under ``evaluation="generation"`` the start, the warm-up's end and each
+        generation's end over the run's iterations."""
+        cfg = PGMORLConfig.coerce(config)
+        if cfg.evaluation == "iteration":
+            return 1.0
+        K = cls.parallel_policies(envs.task_spec(task_id).n_obj, config)
+        warm, gen, generations = cls()._schedule(task_id, budget, K,
+                                                 cfg.moppo.resolve(task_id).batch_size, cfg)
+        return (generations + 2) / (warm + gen * generations)
+
     def run(self, task_id: str, budget: Budget, seed: int, decision_maker: Any = None,
             config: PGMORLConfig | dict | None = None, progress: bool = True,
             checkpoint: Checkpoint | None = None) -> RunResult:
@@ -267,7 +301,8 @@ class PGMORL(AlgorithmBase):
                     if unit == 0:
                         ev.before, eval_steps = ev.trainer.evaluate()
                         ev.rec.eval_env_steps += eval_steps
-                    ev.after = ev.train(1)
+                    after = ev.train(1, evaluate=unit == warm - 1)
+                    ev.after = ev.after if after is None else after
                     if unit == warm - 1:
                         ev.rec.extra["selected"] = []
                     continue

@@ -24,6 +24,18 @@
    always kept). ``ep_prune=False`` turns it off.
 4. **Output**: the EP, the non-dominated set of every policy evaluated from the end of seeding on
    (the policies seeding ends with included), negative components kept.
+5. **When policies are evaluated** (``evaluation``): after every MOPPO iteration (``"iteration"``,
+   the default and every MuJoCo and MMSD table's setting: the authors' code evaluates each
+   iteration's policies in its MOPPO workers, as PGMORL's does, and offers all of them to the EP
+   and the population), or only after the last iteration of seeding and of each round
+   (``"round"``, the suite's setting for the Go2 at ``go2-8m``, issue 33). Every
+   decision of the method reads the policies as a round ends: the queries pick from the round's
+   last evaluation and the EP, translation ranks the stored population, and the EP is what the
+   run returns. ``"round"`` drops the evaluations inside a round, so the EP and the performance
+   buffers hold round-end policies only, and saves their cost: on the Go2 one evaluation of the
+   6 policies (5 test runs of 20 s) took 0.30 of a run's wall time (3.9 s against 9.4 s of
+   training per iteration on one Zen 3 core, 2026-12-24). The test episodes are the task's
+   (5 on the Go2) either way, so the EP in the record and Table 1 are scored as before.
 
 Budget: ``budget.total(K)`` training env steps, K × B under the paper's protocol (every
 parallel policy is charged B, ``Budget(B, per_task=True)``), B under ``equal-compute``.
@@ -48,7 +60,7 @@ from pbmorl.core.checkpoint import Checkpoint
 from pbmorl.core.decision import QueryContext, ask, final_choice, wants_context
 from pbmorl.core.interface import AlgorithmBase, Budget, RunResult
 from pbmorl.core.moppo import MOPPO, MOPPOConfig, WithMOPPO
-from pbmorl.core.recording import RunRecorder, slot_snapshots
+from pbmorl.core.recording import WHEN_SET, RunRecorder, slot_snapshots
 from pbmorl.core.run import (
     Resumable,
     checkpoint_for,
@@ -88,6 +100,8 @@ class PBMORLConfig(WithMOPPO):
         gp_hyperparameters: "fixed" (the two above) or "evidence" (re-chosen by the Laplace
             evidence over a grid at every fit).
         seeding_scalarization: "ws" or "tch" (PBMORL-TCH) during seeding.
+        evaluation: "iteration" (every MOPPO iteration evaluates the K policies) or "round"
+            (only the last iteration of seeding and of each round; module docstring, item 5).
         moppo: MOPPO hyperparameters. env_options: options of the task's simulator.
     """
 
@@ -112,6 +126,7 @@ class PBMORLConfig(WithMOPPO):
     gp_tie_margin: float = 0.5
     gp_hyperparameters: Literal["fixed", "evidence"] = "fixed"
     seeding_scalarization: Literal["ws", "tch"] = "ws"
+    evaluation: Literal["iteration", "round"] = field(default="iteration", metadata=WHEN_SET)
     moppo: MOPPOConfig = field(default_factory=MOPPOConfig)
     env_options: dict[str, Any] = field(default_factory=dict)
 
@@ -125,6 +140,8 @@ class PBMORLConfig(WithMOPPO):
             raise ValueError("gp_hyperparameters must be 'fixed' or 'evidence'")
         if self.seeding_scalarization not in ("ws", "tch"):
             raise ValueError("seeding_scalarization must be 'ws' or 'tch'")
+        if self.evaluation not in ("iteration", "round"):
+            raise ValueError(f"evaluation must be 'iteration' or 'round', got {self.evaluation!r}")
         if self.n_queries < 0 or self.iterations_per_round < 1:
             raise ValueError("n_queries must be >= 0 and iterations_per_round >= 1")
         if self.ep_prune_every < 1 or not 0 < self.ep_prune_keep <= 1:
@@ -265,6 +282,17 @@ class PBMORL(AlgorithmBase):
     parallel = True
     checkpoints = True
 
+    @classmethod
+    def evaluated_share(cls, task_id: str, budget: Budget,
+                        config: dict[str, Any] | None = None) -> float:
+        """1, or under ``evaluation="round"`` the end of seeding and each round's end over
+        the run's iterations."""
+        cfg = PBMORLConfig.coerce(config)
+        if cfg.evaluation == "iteration":
+            return 1.0
+        plan = check_budget(task_id, budget, cfg)
+        return (plan["rounds"] + 1) / plan["iterations"]
+
     def run(self, task_id: str, budget: Budget, seed: int, decision_maker: Any = None,
             config: PBMORLConfig | dict | None = None, progress: bool = True,
             checkpoint: Checkpoint | None = None) -> RunResult:
@@ -322,8 +350,10 @@ class PBMORL(AlgorithmBase):
     def _seed(self, st: _Run) -> None:
         """§3.1: the seeding iterations; the policies seeding ends with are the first
         candidates (the EP starts there). Weighted sums from then on."""
+        every = st.cfg.evaluation == "iteration"
         for s_it in range(st.plan.seeding):
-            self._train(st, offer=s_it == st.plan.seeding - 1)
+            last = s_it == st.plan.seeding - 1
+            self._train(st, offer=last, evaluate=every or last)
         st.trainer.scalarization = "ws"
 
     def _round(self, st: _Run, r: int, n_iters: int) -> None:
@@ -331,16 +361,23 @@ class PBMORL(AlgorithmBase):
         iterations, and prune the EP every ``ep_prune_every`` rounds."""
         if self._elicit(st, r, int(st.plan.schedule[r])):
             self._translate(st, r)
-        for _ in range(n_iters):
-            self._train(st, offer=True)
+        every = st.cfg.evaluation == "iteration"
+        for i in range(n_iters):
+            self._train(st, offer=True, evaluate=every or i == n_iters - 1)
         if st.cfg.ep_prune and (r + 1) % st.cfg.ep_prune_every == 0:
             self._prune(st, r)
 
     @staticmethod
-    def _train(st: _Run, offer: bool) -> None:
-        """One MOPPO iteration of every slot: record it, offer it to the EP (``offer``) and to
-        the population, keep what queries may show."""
+    def _train(st: _Run, offer: bool, evaluate: bool = True) -> None:
+        """One MOPPO iteration of every slot; where it is ``evaluate``d, record the evaluation,
+        offer it to the EP (``offer``) and to the population, keep what queries may show."""
         trainer, rec = st.trainer, st.rec
+        if not evaluate:  # ``evaluation="round"`` inside a round: training only
+            trainer.train_iteration()
+            rec.train_env_steps += trainer.steps_per_iteration
+            st.it += 1
+            st.bar.update(1)
+            return
         step = trainer.step()
         record_step(rec, step, st.it, offer=offer, snapshot=st.keep_policy,
                     tags=[{"policy": int(p)} for p in st.lineage])

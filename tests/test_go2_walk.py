@@ -91,3 +91,22 @@ def test_the_table_budget_is_the_walk_setup_past_the_committed_curves_first_walk
     fast = curve[(curve.row == FAST) & (curve.speed >= go2_walk.SPEED_TARGET)
                  & (curve.survived >= 1.0)]
     assert int(fast.env_steps.min()) <= table.steps("Go2-v0") < walk.steps("Go2-v0")
+
+
+def test_several_seeds_hold_only_when_every_seed_walks_and_name_the_latest_onset():
+    def summary(*seeds):
+        runs = {f"{FAST} seed {s}": _run((0.9, 0.1), evals) for s, evals in enumerate(seeds)}
+        curve = go2_walk.curve_frame(runs)
+        assert go2_walk.speed_leaning_runs(curve) == list(runs)
+        return go2_walk._summary(curve, "cmd", "budget line")
+
+    late = go2_walk.STEP_LIMIT // 2
+    text = summary([(100, 1.1, 1.0)], [(100, 0.2, 1.0), (late, 1.3, 1.0)])
+    assert "**holds** for every seed" in text
+    assert f"seed 0: first at 100; seed 1: first at {late:,}" in text
+    assert f"The latest first walk is at {late:,} env steps." in text
+    # one seed that never walks within the runs' steps: not tested below the limit, else not held
+    assert "**not tested** for every seed" in summary([(100, 1.1, 1.0)], [(100, 0.2, 1.0)])
+    assert "1 of 2 seeds walked" in summary([(100, 1.1, 1.0)],
+                                            [(go2_walk.STEP_LIMIT, 0.2, 1.0)])
+    assert "**does not hold**" in summary([(100, 1.1, 1.0)], [(go2_walk.STEP_LIMIT, 0.2, 1.0)])

@@ -250,3 +250,12 @@ class AlgorithmBase:
             return 1
         from pbmorl.core.weights import das_dennis
         return len(das_dennis(n_obj, int((config or {}).get("weight_divisions", 5))))
+
+    @classmethod
+    def evaluated_share(cls, task_id: str, budget: Budget,
+                        config: dict[str, Any] | None = None) -> float:
+        """The share of its MOPPO iterations after which a run evaluates its policies, in
+        (0, 1]: 1 (every iteration) unless its config evaluates less often (PBMORL's
+        ``evaluation="round"``, PGMORL's ``"generation"``). ``--plan`` scales its estimate of a
+        run's evaluation steps by it."""
+        return 1.0

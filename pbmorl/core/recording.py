@@ -27,7 +27,7 @@ from __future__ import annotations
 import json
 import time
 from collections.abc import Callable, Mapping
-from dataclasses import asdict, is_dataclass
+from dataclasses import MISSING, asdict, fields, is_dataclass
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -40,8 +40,8 @@ from pbmorl.core.moppo.results import MOPPODivergedError
 if TYPE_CHECKING:
     from pbmorl.core.moppo import MOPPO
 
-__all__ = ["RunRecorder", "STOPS", "SlotSnapshot", "slot_snapshots", "restore_policy",
-           "POLICY_TAG"]
+__all__ = ["RunRecorder", "WHEN_SET", "recorded_config", "STOPS", "SlotSnapshot",
+           "slot_snapshots", "restore_policy", "POLICY_TAG"]
 
 # what ends a run early: a non-finite loss or policy, the DM closing the session, Ctrl-C
 STOPS = (MOPPODivergedError, DecisionMakerStopped, KeyboardInterrupt)
@@ -100,6 +100,24 @@ def restore_policy(trainer: MOPPO, k: int, arrays: Mapping[str, Any]) -> dict[st
     return meta
 
 
+WHEN_SET = {"recorded": "when set"}  # field metadata: see :func:`recorded_config`
+
+
+def recorded_config(config: Any) -> dict[str, Any]:
+    """A config as its record stores it: every field (``asdict``), less those whose metadata is
+    :data:`WHEN_SET` while they hold their default. A setting added after records were made
+    (PBMORL's ``evaluation``) then leaves those records, and every run that does not use it,
+    as they were; a record that lacks it reads back with the default."""
+    if not is_dataclass(config):
+        return dict(config or {})
+    out = asdict(config)
+    for f in fields(config):
+        if f.metadata.get("recorded") == WHEN_SET["recorded"] and f.default is not MISSING \
+                and out.get(f.name) == f.default:
+            del out[f.name]
+    return out
+
+
 class RunRecorder:
     """Collects the evaluated points, the EP and the step counts of one run.
 
@@ -110,7 +128,7 @@ class RunRecorder:
     def __init__(self, algorithm: str, task_id: str, seed: int, budget: Budget, config: Any,
                  m: int, allow_negative: bool = True) -> None:
         self.algorithm, self.task_id, self.seed, self.budget = algorithm, task_id, seed, budget
-        self.config = asdict(config) if is_dataclass(config) else dict(config or {})
+        self.config = recorded_config(config)
         self.archive = ParetoArchive(m, allow_negative=allow_negative)
         self.points: list[EvaluatedPoint] = []
         self.queries: list[dict[str, Any]] = []

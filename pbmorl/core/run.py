@@ -108,14 +108,22 @@ def record_step(rec: RunRecorder, step: IterationResult, iteration: int, *, offe
 
 
 def train_recorded(trainer: MOPPO, rec: RunRecorder, iterations: int, *, first: int = 0,
-                   bar: tqdm | None = None,
-                   snapshot: SlotSnapshot | None = None) -> IterationResult:
+                   bar: tqdm | None = None, snapshot: SlotSnapshot | None = None,
+                   evaluate_all: bool = True) -> IterationResult:
     """``iterations`` (>= 1) MOPPO steps, each recorded by :func:`record_step` at iteration
     ``first``, ``first + 1``, … and offered to the EP (keeping policies by ``snapshot``);
-    ``bar`` advances one unit a step. Returns the last step."""
+    ``bar`` advances one unit a step. With ``evaluate_all=False`` only the last step evaluates
+    (and is recorded and offered); the others train only, their env steps counted. Returns the
+    last step."""
     if iterations < 1:
         raise ValueError(f"train_recorded needs at least one iteration, got {iterations}")
     for i in range(iterations):
+        if not evaluate_all and i < iterations - 1:
+            trainer.train_iteration()
+            rec.train_env_steps += trainer.steps_per_iteration
+            if bar is not None:
+                bar.update()
+            continue
         step = trainer.step()
         record_step(rec, step, first + i, snapshot=snapshot)
         if bar is not None:

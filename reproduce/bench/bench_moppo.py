@@ -50,22 +50,30 @@ def _weights(task: str, K: int) -> np.ndarray:
 
 
 def _train_ours(task: str, K: int, iterations: int, threads: int, torch_threads: int,
-                num_steps: int | None, update_threads: int = 1) -> dict:
-    """One timed, profiled training run of K slots (in the calling process)."""
+                num_steps: int | None, update_threads: int = 1,
+                moppo: dict[str, Any] | None = None, eval_every: int = 1) -> dict:
+    """One timed, profiled training run of K slots (in the calling process): MOPPO settings
+    ``moppo`` (plain overrides, a budget level's; default PGMORL's), evaluating after every
+    ``eval_every``-th iteration and the last."""
     import torch
 
     from pbmorl.core.moppo import MOPPO, MOPPOConfig
+    from pbmorl.core.moppo.config import config_from_dict
     from pbmorl.core.moppo.profile import attach_profile
 
     torch.set_num_threads(torch_threads)
-    cfg = MOPPOConfig(torch_threads=torch_threads, num_steps=num_steps)
+    cfg = config_from_dict(MOPPOConfig, {**(moppo or {}), "torch_threads": torch_threads,
+                                         **({"num_steps": num_steps} if num_steps else {})})
     trainer = MOPPO(task, _weights(task, K), cfg, seed=0, total_iterations=iterations,
                     nthread=threads)
     trainer.update_threads = update_threads
     profile = attach_profile(trainer)
     t0 = time.perf_counter()
     eval_steps = 0
-    for _ in range(iterations):
+    for it in range(iterations):
+        if (it + 1) % eval_every and it + 1 < iterations:
+            trainer.train_iteration()
+            continue
         eval_steps += trainer.step().eval_env_steps
     elapsed = time.perf_counter() - t0
     lengths = trainer.episode_lengths

@@ -154,6 +154,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     p_wh.add_argument("--slots", type=int, default=6, help="K, the run's slots (default 6)")
     p_wh.add_argument("--num-steps", type=int, default=None,
                       help="rollout length per copy (default: the task's PGMORL setting)")
+    p_wh.add_argument("--budget", default=None, choices=list(BUDGETS),
+                      help="MOPPO settings of this budget level for the task (default: PGMORL's)")
+    p_wh.add_argument("--eval-every", type=int, default=1,
+                      help="evaluate after every Nth iteration only (and the last; default 1)")
     p_wh.add_argument("--output", default=None, help="also write the JSON lines to this file")
     p_gp = sub.add_parser("gp", help="preference GP fit + predict, ours vs BoTorch")
     p_gp.add_argument("--repeats", type=int, default=20)
@@ -172,7 +176,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     numeric = {"envs": ("num_envs", "steps", "threads", "repeats"),
                "moppo": ("iterations", "threads", "torch_threads", "update_threads", "repeats",
                          "num_steps"),
-               "whole": ("iterations", "repeats", "slots", "num_steps"),
+               "whole": ("iterations", "repeats", "slots", "num_steps", "eval_every"),
                "gp": ("repeats",), "plan": ("workers",)}[args.what]
     for name in numeric:
         if getattr(args, name) is not None and getattr(args, name) < 1:
@@ -188,7 +192,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         from reproduce.bench.bench_whole import bench_whole
 
         records = bench_whole(args.tasks, args.iterations, args.repeats, args.slots,
-                              args.num_steps)
+                              args.num_steps, args.budget, args.eval_every)
     elif args.what == "gp":
         from reproduce.bench.bench_gp import bench_gp
 

@@ -36,7 +36,8 @@ from reproduce.go2.go2_experiments import Go2Row, get_go2_experiment  # noqa: E4
 from reproduce.go2.go2_tables import run_go2  # noqa: E402
 from reproduce.report.figures import save_as  # noqa: E402
 
-__all__ = ["ROWS", "SPEED_TARGET", "STEP_LIMIT", "curve_frame", "first_walking", "main"]
+__all__ = ["ROWS", "SPEED_TARGET", "STEP_LIMIT", "curve_frame", "first_walking", "main",
+           "speed_leaning_runs"]
 
 ROWS = ("Scalarized PPO basic reward [0.9, 0.1]", "Scalarized PPO basic reward [0.1, 0.9]")
 SPEED_TARGET = 1.0  # m/s, average over the test episodes (issue 23)
@@ -71,22 +72,44 @@ def first_walking(curve: pd.DataFrame, label: str = ROWS[0]) -> int | None:
     return None if rows.empty else int(rows.env_steps.min())
 
 
+def speed_leaning_runs(curve: pd.DataFrame) -> list[str]:
+    """The labels of the speed-leaning row's runs in ``curve``: its label, or with several seeds
+    its label and `` seed s`` (as :func:`main` names them), in order."""
+    labels = dict.fromkeys(curve.row)
+    return [lab for lab in labels if lab == ROWS[0] or lab.startswith(f"{ROWS[0]} seed ")]
+
+
+def _colors(labels: list[str]) -> list[str]:
+    """The check's two rows in red and blue; with several seeds each run its own colour (reds
+    and oranges for the speed-leaning seeds, blues and greens for the others)."""
+    if len(labels) <= 2:
+        return ["C3", "C0"][:len(labels)]
+    fast, slow = iter(("C3", "C1", "C6", "C5", "C8")), iter(("C0", "C9", "C2", "C4", "C7"))
+    return [next(fast) if lab.startswith(ROWS[0]) else next(slow) for lab in labels]
+
+
 def _figure(curve: pd.DataFrame, title: str) -> plt.Figure:
     fig, axes = plt.subplots(1, 3, figsize=(13, 4.0), layout="constrained")
     fig.get_layout_engine().set(rect=(0, 0.04, 1, 0.96))  # room for the command line below
-    for (label, part), color in zip(curve.groupby("row", sort=False), ("C3", "C0"), strict=False):
+    groups = list(curve.groupby("row", sort=False))
+    for (label, part), color in zip(groups, _colors([g[0] for g in groups]), strict=True):
         x = part.env_steps / 1e6
         style = {"color": color, "marker": "o", "ms": 2, "lw": 1}
         axes[0].plot(x, part.speed, label=label.replace("Scalarized PPO ", ""), **style)
         axes[1].plot(x, part.torque, **style)
         axes[2].plot(x, part.survived, **style)
     axes[0].axhline(SPEED_TARGET, color="k", lw=0.8, ls="--", label=f"{SPEED_TARGET} m/s")
-    walking = first_walking(curve)
-    if walking is not None:
+    fast = speed_leaning_runs(curve)
+    colors = dict(zip([g[0] for g in groups], _colors([g[0] for g in groups]), strict=True))
+    for i, label in enumerate(fast):  # each speed-leaning run's first walk
+        walking = first_walking(curve, label)
+        if walking is None:
+            continue
         for ax in axes:
-            ax.axvline(walking / 1e6, color="C3", lw=0.8, ls=":")
+            ax.axvline(walking / 1e6, color=colors[label], lw=0.8, ls=":")
         axes[0].annotate(f"walks at {walking / 1e6:.2f}M steps", (walking / 1e6, SPEED_TARGET),
-                         xytext=(4, 6), textcoords="offset points", fontsize=8, color="C3")
+                         xytext=(4, 6 + 10 * i), textcoords="offset points", fontsize=8,
+                         color=colors[label])
     for ax, name in zip(axes, ("average speed (m/s)", "average torque ‖τ‖₂ (N·m)",
                                "survived fraction"), strict=True):
         ax.set_xlabel("training env steps (millions)")
@@ -107,6 +130,10 @@ def _summary(curve: pd.DataFrame, command: str, budget_line: str) -> str:
                      f"{last.speed:.3f} m/s, torque {last.torque:.2f} N·m, survived "
                      f"{last.survived:.3f}; fastest evaluation {best.speed:.3f} m/s at "
                      f"{int(best.env_steps):,} steps (survived {best.survived:.3f}).")
+    fast = speed_leaning_runs(curve)
+    if len(fast) > 1:
+        lines += ["", _several_seeds(curve, fast), ""]
+        return "\n".join(lines)
     trained = int(curve.env_steps.max())
     if walking is not None and walking <= STEP_LIMIT:
         verdict = "**holds**"
@@ -119,6 +146,31 @@ def _summary(curve: pd.DataFrame, command: str, budget_line: str) -> str:
     lines += ["", f"Check (speed-leaning run reaches ≥ {SPEED_TARGET} m/s with every test "
               f"episode surviving, within {STEP_LIMIT:,} env steps): {verdict}; {when}.", ""]
     return "\n".join(lines)
+
+
+def _several_seeds(curve: pd.DataFrame, fast: list[str]) -> str:
+    """The check over several seeds of the speed-leaning row: it holds when every seed walks
+    within the limit; the latest first walk is what a budget level must lie above."""
+    onsets = {label: first_walking(curve, label) for label in fast}
+    walked = [v for v in onsets.values() if v is not None and v <= STEP_LIMIT]
+    # the fewest steps a seed that did not walk in time trained
+    trained = min((int(curve[curve.row == label].env_steps.max()) for label, v in onsets.items()
+                   if v is None or v > STEP_LIMIT), default=STEP_LIMIT)
+    if len(walked) == len(fast):
+        verdict = "**holds** for every seed"
+    elif trained < STEP_LIMIT:
+        verdict = (f"**not tested** for every seed (the runs trained {trained:,} env steps, "
+                   f"fewer than the limit; {len(walked)} of {len(fast)} seeds walked)")
+    else:
+        verdict = f"**does not hold** ({len(walked)} of {len(fast)} seeds walked)"
+    each = "; ".join(f"{label.removeprefix(ROWS[0]).strip()}: "
+                     + (f"first at {v:,}" if v is not None else "at no evaluation")
+                     for label, v in onsets.items())
+    latest = (f" The latest first walk is at {max(walked):,} env steps."
+              if len(walked) == len(fast) else "")
+    return (f"Check (every seed of the speed-leaning run reaches ≥ {SPEED_TARGET} m/s with every "
+            f"test episode surviving, within {STEP_LIMIT:,} env steps): {verdict}; {each}."
+            f"{latest}")
 
 
 def main(argv: Sequence[str] | None = None) -> int:

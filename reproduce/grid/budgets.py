@@ -42,6 +42,17 @@ session. ``--plan`` on one idle core estimates PGMORL (6 policies, the slowest r
 a PBMORL run at 1.9 h; PBMORL runs took 2.5 h each two at a time, so a PBMORL run fits a
 session only when it starts with it.
 
+``go2-8m`` (issue 33) is ``go2-walk``'s setup at 8×10^6 env steps per policy, where a
+speed-leaning policy should have room to learn a gait (at 4×10^6 none of Table 1's chosen policies
+walked). To fit a session, its runs go one at a time on the whole machine (``--whole-machine``)
+and PBMORL and PGMORL evaluate their policies only where the method reads them: PBMORL after the
+last iteration of seeding and of each round (``evaluation="round"``, :mod:`pbmorl.algorithm`),
+PGMORL after the last of the warm-up and of each generation (``evaluation="generation"``).
+Evaluating the 6 policies after every iteration took 0.30 of a PBMORL Go2 run's wall time (one
+Zen 3 core, 2026-12-24: 3.9 s against 9.4 s of training per iteration). The test runs are still 5
+of 20 s, so the EP and Table 1 are scored as at ``go2-4m``; the EP holds round-end (generation-end)
+policies only. Scalarised PPO evaluates every 40 iterations, as at ``go2-walk``.
+
 Everything else (seeding share, subtask counts, algorithm hyperparameters) is the algorithms'
 defaults. Evaluation steps are counted separately and not charged.
 
@@ -223,6 +234,13 @@ BUDGETS: dict[str, BudgetLevel] = {
         overrides={"Scalarized-PPO": {"eval_every": 40}},
         description="go2-walk's setup at 4e6 steps per policy: Table 1 and Figs. 2 and 9 on one "
                     "machine, one PBMORL run inside one session"),
+    "go2-8m": BudgetLevel(
+        "go2-8m", {"go2": 8_000_000, "go2_5obj": 8_000_000}, n_queries=40, seeds=1,
+        moppo={"go2": _WALK_GO2, "go2_5obj": _WALK_GO2},
+        overrides={"Scalarized-PPO": {"eval_every": 40}, "PBMORL": {"evaluation": "round"},
+                   "PGMORL": {"evaluation": "generation"}},
+        description="go2-walk's setup at 8e6 steps per policy, PBMORL and PGMORL evaluating at "
+                    "round and generation ends only: one run on the whole machine per session"),
 }
 
 

@@ -22,10 +22,13 @@ usable CPUs).
 A pending run on task t is then estimated as
 ``factor × (train / train_rate_t + eval / eval_rate_t)`` with ``train`` its training env steps and
 ``eval = train × share × eval-per-train_t`` (the algorithm's evaluation share moved to task t by
-MOPPO's). The speed check evaluates untrained policies, which fall early on tasks that terminate
-(the Go2, Hopper, Walker2d, Ant, Humanoid), so the plan gives two figures: evaluation episodes as
-short as in the check (``low``), and every test episode running to the horizon (``high``, what
-policies that learned to walk or stand cost; on tasks that never terminate early both agree).
+MOPPO's, and scaled by the run's share of evaluated iterations over its probe's,
+:func:`reproduce.grid.registry.evaluated_share`: below 1 where PBMORL or PGMORL evaluate at round
+or generation ends only). The speed check evaluates untrained policies, which fall early on tasks
+that terminate (the Go2, Hopper, Walker2d, Ant, Humanoid), so the plan gives two figures:
+evaluation episodes as short as in the check (``low``), and every test episode running to the
+horizon (``high``, what policies that learned to walk or stand cost; on tasks that never terminate
+early both agree).
 Runs are scheduled longest-first over the workers (one core each): on this machine over
 ``--workers`` (default its usable CPUs), and with ``--cores N`` over an N-core Ray cluster too
 (Graham's LPT rule, makespan at most 4/3 of the optimum; Graham 1969, "Bounds on
@@ -305,6 +308,10 @@ def _factor(probe: Probe | None, check: SpeedCheck, runs: Sequence[PlannedRun]
     return probe.seconds / max(moppo_s, 1e-9), share
 
 
+def _evaluated_share(spec: RunSpec) -> float:
+    return registry.evaluated_share(spec.algorithm, spec.task_id, spec.run_budget, spec.config)
+
+
 def estimate_s(run: PlannedRun, check: SpeedCheck, runs: Sequence[PlannedRun],
                full_eval: bool = False) -> float:
     """The estimated wall seconds of ``run`` on one core, or on the whole machine where the
@@ -317,6 +324,8 @@ def estimate_s(run: PlannedRun, check: SpeedCheck, runs: Sequence[PlannedRun],
     probe = check.probes.get((spec.algorithm, kind)) or next(
         (p for (a, _), p in check.probes.items() if a == spec.algorithm), None)
     factor, share = _factor(probe, check, runs)
+    if probe is not None:  # a run that evaluates at round ends only, against its probe
+        share *= _evaluated_share(spec) / _evaluated_share(probe.spec)
     speed = check.speeds[_key(spec, runs)]
     train = spec.total_env_steps
     return factor * speed.seconds(train, train * share * speed.eval_per_train(full_eval))

@@ -39,12 +39,12 @@ from baselines.scalarized_ppo import ScalarizedPPO
 from pbmorl.algorithm import PBMORL
 from pbmorl.core.decision import SimulatedDM, fuzzy_preference, prefers_objective
 from pbmorl.core.go2_profiles import GO2_PROFILES, Go2ProfileDM
-from pbmorl.core.interface import AlgorithmBase
+from pbmorl.core.interface import AlgorithmBase, Budget
 from pbmorl.core.moppo import MOPPOConfig
 
 __all__ = ["ALGORITHMS", "NO_PREFERENCE", "register", "unregister", "algorithm_class",
            "applies", "tasks_for", "decision_maker", "check_run", "parallel_policies",
-           "unknown_config_fields"]
+           "unknown_config_fields", "evaluated_share"]
 
 # name (as printed in the paper) -> class; each class declares its own facts (task kinds,
 # a-posteriori, queries, parallel policies, config class: pbmorl.core.interface.AlgorithmBase)
@@ -103,6 +103,14 @@ def parallel_policies(algorithm: str, task_id: str, config: dict | None = None) 
     ``meta_tasks`` where set, 1 for one-network methods)."""
     cls = algorithm_class(algorithm)
     return cls.parallel_policies(envs.task_spec(task_id).n_obj, config) if cls.parallel else 1
+
+
+def evaluated_share(algorithm: str, task_id: str, budget: Budget,
+                    config: dict[str, Any] | None = None) -> float:
+    """The share of a run's MOPPO iterations that evaluate its policies (``algorithm``'s
+    :meth:`~pbmorl.core.interface.AlgorithmBase.evaluated_share`: 1 unless its config
+    evaluates at round or generation ends only)."""
+    return algorithm_class(algorithm).evaluated_share(task_id, budget, config)
 
 
 def applies(algorithm: str, task_id: str) -> bool:
