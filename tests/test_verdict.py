@@ -37,7 +37,8 @@ def _seed(pref, setting, speed, survived=1.0):
 def test_go2_block_marks_each_claim_and_prefers_the_whole_table(tmp_path):
     results = tmp_path / "results"
     readme = ("# x\n<!-- verdict:replication -->\n<!-- /verdict:replication -->\n"
-              "<!-- verdict:go2 -->\nold text\n<!-- /verdict:go2 -->\ntail\n")
+              "<!-- verdict:go2 -->\nold text\n<!-- /verdict:go2 -->\ntail\n"
+              "<!-- verdict:paper_row -->\n<!-- /verdict:paper_row -->\n")
     # nothing run yet
     assert "no finished run yet" in verdict.render(readme, str(results))
     seeds = [_seed("High speed", "PBMORL", 3.2, 0.8),
@@ -47,7 +48,7 @@ def test_go2_block_marks_each_claim_and_prefers_the_whole_table(tmp_path):
     text = verdict.render(readme, str(results))
     assert "3 of its 13 rows so far (partial)" in text and "no claim of the paper" in text
     assert "fastest 3.200 m/s (paper: 5.5442)" in text and "survived share" in text
-    assert "old text" not in text and text.endswith("<!-- /verdict:go2 -->\ntail\n")
+    assert "old text" not in text and "<!-- /verdict:go2 -->\ntail\n" in text
     claims = [{"claim": "A", "ours": "1 of 2", "paper": "9 of 10", "holds": "no"},
               {"claim": "B", "ours": "0.1 m/s away", "paper": "0.10 m/s away", "holds": "yes"}]
     _write_go2(results / "go2-4m", claims, seeds)  # the whole table wins over the partial one
@@ -91,7 +92,8 @@ def test_missing_markers_and_check_mode(tmp_path, capsys):
         verdict.render("# no markers\n", str(tmp_path))
     readme = tmp_path / "README.md"
     readme.write_text("<!-- verdict:replication -->\n<!-- /verdict:replication -->\n"
-                      "<!-- verdict:go2 -->\nstale\n<!-- /verdict:go2 -->\n")
+                      "<!-- verdict:go2 -->\nstale\n<!-- /verdict:go2 -->\n"
+                      "<!-- verdict:paper_row -->\n<!-- /verdict:paper_row -->\n")
     args = ["--readme", str(readme), "--results", str(tmp_path / "results")]
     assert verdict.main([*args, "--check"]) == 1 and "stale" in readme.read_text()
     assert verdict.main(args) == 0 and "stale" not in readme.read_text()
@@ -112,3 +114,34 @@ def test_a_partial_grid_gets_a_progress_line_from_its_progress_file(tmp_path):
                          "protocol paper: 12 of 270 runs of seeds 0-2 finished, 3 of the "
                          "budget's 5 seeds.")
     assert sum(ln.startswith("- Progress") for ln in lines) == 1  # table 7 has no partial grid
+
+
+def _row_csv(path, cells):
+    os.makedirs(os.path.dirname(path), exist_ok=True)
+    pd.DataFrame([{"task": "MO-Hopper-v2", "preferred_objective": "f2", "algorithm": a,
+                   "metric": "eps_star", "mean": m, "std": None, "seeds": n, "paper_mean": p,
+                   "paper_std": 0.1} for a, m, n, p in cells]).to_csv(path, index=False)
+
+
+def test_paper_row_block_compares_each_column_and_ranks_pbmorl(tmp_path):
+    results = str(tmp_path / "results")
+    assert "no column finished yet" in verdict.paper_row_block(results)[0]
+    _row_csv(os.path.join(results, "paper-hopper", "partial", "table6.csv"),
+             [("MORL-Adaptation", 9.977, 1, 9.942), ("MOMPO", 8.0, 1, 8.583)])
+    lines = verdict.paper_row_block(results)
+    assert "[2 of its 7 columns](results/paper-hopper/partial/table6.md) so far" in lines[0]
+    # 9.977 − 9.942 = +0.035, 9.977 / 9.942 = 1.0035; 8 − 8.583 = −0.583, 8 / 8.583 = 0.932
+    assert "- MORL-Adaptation: ours 9.977 (1 seed), paper 9.942: difference +0.035, " \
+           "ratio 1.004." in lines
+    assert "- MOMPO: ours 8.000 (1 seed), paper 8.583: difference -0.583, ratio 0.932." in lines
+    assert lines[-1].startswith("- PBMORL's rank: not known yet")
+    # Table 7's columns join; PBMORL 2nd of 3 here (RA better), 1st of 3 in the paper
+    _row_csv(os.path.join(results, "paper-hopper", "partial", "table7.csv"),
+             [("PBMORL", 5.0, 3, 4.587), ("RA", 4.9, 3, 4.903)])
+    lines = verdict.paper_row_block(results)
+    assert "[4 of its 7 columns]" in lines[0]
+    assert lines[-1] == "- PBMORL ranks 2 of the 4 columns: not the paper's (1 of 4)."
+    # the whole table wins over its partial copy
+    _row_csv(os.path.join(results, "paper-hopper", "table7.csv"),
+             [("PBMORL", 4.0, 3, 4.587), ("RA", 4.9, 3, 4.903)])
+    assert verdict.paper_row_block(results)[-1] == "- PBMORL ranks 1 of the 4 columns: the paper's."

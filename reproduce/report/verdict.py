@@ -12,7 +12,11 @@ README). Blocks:
   protocol (``results/small{,-equal-compute}/table{6,7}_signs.csv``, from
   :func:`reproduce.report.tables.sign_checks`): rows won, lost and level, ours beside the paper's;
 - ``go2``: Table 1's claims at the Go2 budget (``results/go2-4m/table1_claims.csv``, or the
-  partial table's while the grid is unfinished), from :func:`reproduce.go2.go2_tables.claim_table`.
+  partial table's while the grid is unfinished), from :func:`reproduce.go2.go2_tables.claim_table`;
+- ``paper_row``: the MO-Hopper-v2 f2 row at the paper's budget (issue 31,
+  ``results/paper-hopper/table{6,7}.csv``, or their ``partial/`` copies while the row is under
+  way): per column our ε* against the paper's (difference and ratio; ε* is smaller when better),
+  and whether PBMORL's rank among the columns both have is the paper's.
 """
 
 from __future__ import annotations
@@ -28,7 +32,7 @@ import pandas as pd
 from reproduce.grid.budgets import PROTOCOLS, folder_name, get_budget, protocol_summary
 from reproduce.report.tables import sign_summary
 
-__all__ = ["BLOCKS", "replication_block", "go2_block", "render", "main"]
+__all__ = ["BLOCKS", "replication_block", "go2_block", "paper_row_block", "render", "main"]
 
 GO2_BUDGET = "go2-4m"
 GO2_ROWS = 13  # Table 1's rows: PBMORL's three profiles and ten scalarised-PPO policies
@@ -129,8 +133,62 @@ def go2_block(results: str) -> list[str]:
     return lines
 
 
+PAPER_ROW = ("paper-hopper", "MO-Hopper-v2", "f2")  # folder under results/, task, preference
+PAPER_ROW_COLUMNS = 7  # PBMORL, MORL-Adaptation, META-MORL, MOMPO, MORAL (Table 6), PGMORL, RA
+
+
+def _paper_row_frame(results: str) -> tuple[pd.DataFrame, str | None, bool]:
+    """The row's ε* cells from Tables 6 and 7 (whole tables first, else the partial ones), one
+    per algorithm (Table 6's PBMORL where both have it); the first table's .md file read, and
+    whether any came from partial/."""
+    folder, task, pref = PAPER_ROW
+    frames, partial, first = [], False, None
+    for table in ("table6", "table7"):
+        for sub, is_partial in (("", False), ("partial", True)):
+            path = os.path.join(results, folder, sub, f"{table}.csv")
+            if os.path.exists(path):
+                frames.append(pd.read_csv(path))
+                partial |= is_partial
+                first = first or path[:-len(".csv")] + ".md"
+                break
+    if not frames:
+        return pd.DataFrame(), None, False
+    cells = pd.concat(frames, ignore_index=True)
+    cells = cells[(cells.task == task) & (cells.preferred_objective == pref)
+                  & (cells.metric == "eps_star")]
+    return cells.drop_duplicates("algorithm", keep="first").reset_index(drop=True), first, partial
+
+
+def paper_row_block(results: str) -> list[str]:
+    """The paper-budget row's verdict line (module docstring), from its CSVs."""
+    folder, task, pref = PAPER_ROW
+    cells, first, partial = _paper_row_frame(results)
+    budget = get_budget("paper")
+    head = (f"**The paper's budget on one row** ({task}, the DM preferring {pref}, "
+            f"B = {budget.steps(task):,} env steps per policy, ε*, smaller is better")
+    if cells.empty:
+        return [f"{head}): no column finished yet: `python -m reproduce.table6 --budget paper "
+                f"--only {task} --preferences {pref} --seeds 3`."]
+    rel = os.path.relpath(str(first), os.path.dirname(results) or ".")
+    lines = [f"{head}; [{len(cells)} of its {PAPER_ROW_COLUMNS} columns]({rel})"
+             f"{' so far' if partial else ''}):", ""]
+    for r in cells.itertuples():
+        seeds = int(r.seeds)
+        lines.append(f"- {r.algorithm}: ours {r.mean:.3f} ({seeds} seed{'s' * (seeds != 1)}), "
+                     f"paper {r.paper_mean:.3f}: difference {r.mean - r.paper_mean:+.3f}, "
+                     f"ratio {r.mean / r.paper_mean:.3f}.")
+    if "PBMORL" not in set(cells.algorithm):
+        lines.append("- PBMORL's rank: not known yet (PBMORL's run has not finished).")
+        return lines
+    ours = int(cells["mean"].rank(method="min")[cells.algorithm == "PBMORL"].iloc[0])
+    paper = int(cells["paper_mean"].rank(method="min")[cells.algorithm == "PBMORL"].iloc[0])
+    same = "the paper's" if ours == paper else f"not the paper's ({paper} of {len(cells)})"
+    lines.append(f"- PBMORL ranks {ours} of the {len(cells)} columns: {same}.")
+    return lines
+
+
 BLOCKS: dict[str, Callable[[str], list[str]]] = {"replication": replication_block,
-                                                  "go2": go2_block}
+                                                  "go2": go2_block, "paper_row": paper_row_block}
 
 
 def _pattern(name: str) -> re.Pattern[str]:
