@@ -162,3 +162,21 @@ def test_an_edited_record_is_refused_with_the_grids_message(tmp_path, capsys):
     assert grid_text.split("; it will be rerun")[0] in err
     assert "content does not match its checksum" in err
     assert not (tmp_path / "f.png").exists()
+
+
+def test_by_algorithm_gives_a_panel_per_column_with_the_golden_line_and_the_nearest_policy():
+    import envs
+
+    runs = [_result(a, s, task="MO-Hopper-v2", pref="f2") for a in ("MOMPO", "RA")
+            for s in range(2)]
+    fig = front_figure(runs, by_algorithm=True, golden=1)
+    assert [ax.get_title() for ax in fig.axes] == ["MO-Hopper-v2: MOMPO", "MO-Hopper-v2: RA"]
+    g = envs.task_spec("MO-Hopper-v2").golden[1]  # the spec's hyperplane f2 = g
+    for ax, algorithm in zip(fig.axes, ("MOMPO", "RA"), strict=True):
+        lines = [ln for ln in ax.get_lines() if ln.get_label() == "golden f2"]
+        assert len(lines) == 1 and set(lines[0].get_ydata()) == {g}
+        # all points lie below g, so the nearest to the hyperplane is the highest f2
+        F = np.concatenate([r.ep_objectives for r in runs if r.algorithm == algorithm])
+        ring = next(c for c in ax.collections if c.get_label() == "ε*-setting policy")
+        np.testing.assert_allclose(ring.get_offsets()[0], F[np.argmax(F[:, 1])])
+    plt.close(fig)
