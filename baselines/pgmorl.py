@@ -201,7 +201,8 @@ class _Evolution(Resumable):
         if not evaluate and not every:
             self.trainer.train_iteration()
             self.rec.train_env_steps += self.trainer.steps_per_iteration
-            self.bar.update()
+            if self.bar is not None:
+                self.bar.update()
             self.it += 1
             return None
         step = train_recorded(self.trainer, self.rec, n, first=self.it, bar=self.bar,

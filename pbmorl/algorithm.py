@@ -33,7 +33,7 @@
    last evaluation and the EP, translation ranks the stored population, and the EP is what the
    run returns. ``"round"`` drops the evaluations inside a round, so the EP and the performance
    buffers hold round-end policies only, and saves their cost: on the Go2 one evaluation of the
-   6 policies (5 test runs of 20 s) took 0.30 of a run's wall time (3.9 s against 9.4 s of
+   6 policies (5 test runs of 20 s) took 0.29 of a run's wall time (3.9 s against 9.4 s of
    training per iteration on one Zen 3 core, 2026-12-24). The test episodes are the task's
    (5 on the Go2) either way, so the EP in the record and Table 1 are scored as before.
 

@@ -48,7 +48,7 @@ walked). To fit a session, its runs go one at a time on the whole machine (``--w
 and PBMORL and PGMORL evaluate their policies only where the method reads them: PBMORL after the
 last iteration of seeding and of each round (``evaluation="round"``, :mod:`pbmorl.algorithm`),
 PGMORL after the last of the warm-up and of each generation (``evaluation="generation"``).
-Evaluating the 6 policies after every iteration took 0.30 of a PBMORL Go2 run's wall time (one
+Evaluating the 6 policies after every iteration took 0.29 of a PBMORL Go2 run's wall time (one
 Zen 3 core, 2026-12-24: 3.9 s against 9.4 s of training per iteration). The test runs are still 5
 of 20 s, so the EP and Table 1 are scored as at ``go2-4m``; the EP holds round-end (generation-end)
 policies only. Scalarised PPO evaluates every 40 iterations, as at ``go2-walk``.
