@@ -48,6 +48,7 @@ from pbmorl.core.run import (
     iterations_for,
     resume_or_start,
     train_recorded,
+    train_unrecorded,
 )
 from pbmorl.core.weights import das_dennis
 
@@ -199,10 +200,7 @@ class _Evolution(Resumable):
         (one warm-up iteration inside the warm-up, ``"generation"``): train only, None."""
         every = self.cfg.evaluation == "iteration"
         if not evaluate and not every:
-            self.trainer.train_iteration()
-            self.rec.train_env_steps += self.trainer.steps_per_iteration
-            if self.bar is not None:
-                self.bar.update()
+            train_unrecorded(self.trainer, self.rec, self.bar)
             self.it += 1
             return None
         step = train_recorded(self.trainer, self.rec, n, first=self.it, bar=self.bar,

@@ -70,6 +70,7 @@ from pbmorl.core.run import (
     resume_or_start,
     resumed_bar,
     stops_keep_partial,
+    train_unrecorded,
 )
 from pbmorl.core.weights import das_dennis
 from pbmorl.preference.gp import EvidenceSelectedGP, PreferenceGP
@@ -373,10 +374,8 @@ class PBMORL(AlgorithmBase):
         offer it to the EP (``offer``) and to the population, keep what queries may show."""
         trainer, rec = st.trainer, st.rec
         if not evaluate:  # ``evaluation="round"`` inside a round: training only
-            trainer.train_iteration()
-            rec.train_env_steps += trainer.steps_per_iteration
+            train_unrecorded(trainer, rec, st.bar)
             st.it += 1
-            st.bar.update(1)
             return
         step = trainer.step()
         record_step(rec, step, st.it, offer=offer, snapshot=st.keep_policy,

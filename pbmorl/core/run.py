@@ -49,8 +49,9 @@ if TYPE_CHECKING:
     from pbmorl.core.moppo.results import IterationResult
 
 __all__ = ["iterations_for", "progress_bar", "stops_keep_partial", "record_step",
-           "train_recorded", "Resumable", "RunState", "resume_or_start", "resumable_range",
-           "save_point", "resumed_bar", "checkpoint_for", "train_resumable", "checkpointed_units"]
+           "train_recorded", "train_unrecorded", "Resumable", "RunState", "resume_or_start",
+           "resumable_range", "save_point", "resumed_bar", "checkpoint_for", "train_resumable",
+           "checkpointed_units"]
 
 S = TypeVar("S")
 
@@ -107,6 +108,15 @@ def record_step(rec: RunRecorder, step: IterationResult, iteration: int, *, offe
                tags=tags, measures=step.measures, snapshot=snapshot)
 
 
+def train_unrecorded(trainer: MOPPO, rec: RunRecorder, bar: tqdm | None = None) -> None:
+    """One MOPPO iteration of every slot without an evaluation: train, count its env steps in
+    ``rec``, advance ``bar`` one unit."""
+    trainer.train_iteration()
+    rec.train_env_steps += trainer.steps_per_iteration
+    if bar is not None:
+        bar.update()
+
+
 def train_recorded(trainer: MOPPO, rec: RunRecorder, iterations: int, *, first: int = 0,
                    bar: tqdm | None = None, snapshot: SlotSnapshot | None = None,
                    evaluate_all: bool = True) -> IterationResult:
@@ -119,10 +129,7 @@ def train_recorded(trainer: MOPPO, rec: RunRecorder, iterations: int, *, first: 
         raise ValueError(f"train_recorded needs at least one iteration, got {iterations}")
     for i in range(iterations):
         if not evaluate_all and i < iterations - 1:
-            trainer.train_iteration()
-            rec.train_env_steps += trainer.steps_per_iteration
-            if bar is not None:
-                bar.update()
+            train_unrecorded(trainer, rec, bar)
             continue
         step = trainer.step()
         record_step(rec, step, first + i, snapshot=snapshot)
