@@ -37,6 +37,9 @@
    training per iteration on one Zen 3 core, 2026-12-24). The test episodes are the task's
    (5 on the Go2) either way, so the EP in the record and Table 1 are scored as before.
 
+The settings are :class:`pbmorl.config.PBMORLConfig`; how a budget becomes seeding, rounds and
+queries is :mod:`pbmorl.budget_plan` (both re-exported here).
+
 Budget: ``budget.total(K)`` training env steps, K × B under the paper's protocol (every
 parallel policy is charged B, ``Budget(B, per_task=True)``), B under ``equal-compute``.
 
@@ -49,22 +52,22 @@ from __future__ import annotations
 
 import copy
 from dataclasses import dataclass, field, replace
-from typing import Any, Literal
+from typing import Any
 
 import numpy as np
 
-import envs
+from pbmorl.budget_plan import RunPlan, check_budget, query_schedule
+from pbmorl.config import PBMORLConfig
 from pbmorl.consult import PreferenceData, random_pair, select_pair
 from pbmorl.core.archive import prune_by_utility
 from pbmorl.core.checkpoint import Checkpoint
 from pbmorl.core.decision import QueryContext, ask, final_choice, wants_context
 from pbmorl.core.interface import AlgorithmBase, Budget, RunResult
-from pbmorl.core.moppo import MOPPO, MOPPOConfig, WithMOPPO
-from pbmorl.core.recording import WHEN_SET, RunRecorder, slot_snapshots
+from pbmorl.core.moppo import MOPPO
+from pbmorl.core.recording import RunRecorder, slot_snapshots
 from pbmorl.core.run import (
     Resumable,
     checkpoint_for,
-    iterations_for,
     record_step,
     resumable_range,
     resume_or_start,
@@ -72,96 +75,11 @@ from pbmorl.core.run import (
     stops_keep_partial,
     train_unrecorded,
 )
-from pbmorl.core.weights import das_dennis
 from pbmorl.preference.gp import EvidenceSelectedGP, PreferenceGP
 from pbmorl.stored import StoredPopulation
 from pbmorl.translate import translate
 
 __all__ = ["PBMORL", "PBMORLConfig", "query_schedule", "check_budget"]
-
-
-@dataclass(frozen=True)
-class PBMORLConfig(WithMOPPO):
-    """PBMORL's settings (defaults: the paper's; method.md).
-
-    Attributes:
-        weight_divisions: H of the seeding weights (5: 6 tasks for m = 2, 21 for m = 3).
-        dense_divisions: H̃ of translation's dense weights (20).
-        seeding_share: share of the budget for seeding; None: the task's (Table 4, ``TaskSpec``).
-        n_queries: decision-maker queries q (40).
-        iterations_per_round: MOPPO iterations of one round (st_r; the authors' 10).
-        ep_prune, ep_prune_every, ep_prune_keep: EP pruning (module docstring): on, every 10
-            rounds, keeping 85%.
-        buffer_size, buffer_directions: the population's performance buffers (PGMORL's 2 per
-            direction, 100 directions for m = 2).
-        alpha, beta, eta, kappa1: eq. 2's α, translation's β, η and κ1 share (κ2 = 1 − κ1).
-        consultation: "ucb" (eq. 2) or "random".
-        preference_model: "gp", "ranksvm" (RSMORL) or "linear" (WLMORL).
-        gp_lengthscale, gp_outputscale, gp_tie_margin: the GP's kernel and tie margin.
-        gp_hyperparameters: "fixed" (the two above) or "evidence" (re-chosen by the Laplace
-            evidence over a grid at every fit).
-        seeding_scalarization: "ws" or "tch" (PBMORL-TCH) during seeding.
-        evaluation: "iteration" (every MOPPO iteration evaluates the K policies) or "round"
-            (only the last iteration of seeding and of each round; module docstring, item 5).
-        moppo: MOPPO hyperparameters. env_options: options of the task's simulator.
-    """
-
-    weight_divisions: int = 5
-    dense_divisions: int = 20
-    seeding_share: float | None = None
-    n_queries: int = 40
-    iterations_per_round: int = 10
-    ep_prune: bool = True
-    ep_prune_every: int = 10
-    ep_prune_keep: float = 0.85
-    buffer_size: int = 2
-    buffer_directions: int = 100
-    alpha: float = 1.0
-    beta: float = 0.1
-    eta: float = 0.2
-    kappa1: float = 0.8
-    consultation: Literal["ucb", "random"] = "ucb"
-    preference_model: Literal["gp", "ranksvm", "linear"] = "gp"
-    gp_lengthscale: float = 0.25
-    gp_outputscale: float = 4.0
-    gp_tie_margin: float = 0.5
-    gp_hyperparameters: Literal["fixed", "evidence"] = "fixed"
-    seeding_scalarization: Literal["ws", "tch"] = "ws"
-    evaluation: Literal["iteration", "round"] = field(default="iteration", metadata=WHEN_SET)
-    moppo: MOPPOConfig = field(default_factory=MOPPOConfig)
-    env_options: dict[str, Any] = field(default_factory=dict)
-
-    def validate(self) -> None:
-        if self.consultation not in ("ucb", "random"):
-            raise ValueError(f"consultation must be 'ucb' or 'random', got {self.consultation!r}")
-        if self.preference_model not in ("gp", "ranksvm", "linear"):
-            raise ValueError("preference_model must be 'gp', 'ranksvm' or 'linear', got "
-                             f"{self.preference_model!r}")
-        if self.gp_hyperparameters not in ("fixed", "evidence"):
-            raise ValueError("gp_hyperparameters must be 'fixed' or 'evidence'")
-        if self.seeding_scalarization not in ("ws", "tch"):
-            raise ValueError("seeding_scalarization must be 'ws' or 'tch'")
-        if self.evaluation not in ("iteration", "round"):
-            raise ValueError(f"evaluation must be 'iteration' or 'round', got {self.evaluation!r}")
-        if self.n_queries < 0 or self.iterations_per_round < 1:
-            raise ValueError("n_queries must be >= 0 and iterations_per_round >= 1")
-        if self.ep_prune_every < 1 or not 0 < self.ep_prune_keep <= 1:
-            raise ValueError("need ep_prune_every >= 1 and 0 < ep_prune_keep <= 1")
-        if self.buffer_size < 1 or self.buffer_directions < 1:
-            raise ValueError("need buffer_size >= 1 and buffer_directions >= 1")
-        if self.seeding_share is not None and not 0 < self.seeding_share < 1:
-            raise ValueError(f"seeding_share must be in (0, 1), got {self.seeding_share}")
-        if not (self.alpha >= 0 and self.beta >= 0 and 0 < self.eta <= 1
-                and 0 < self.kappa1 <= 1):
-            raise ValueError("need alpha >= 0, beta >= 0, 0 < eta <= 1, 0 < kappa1 <= 1")
-
-
-def query_schedule(n_queries: int, rounds: int) -> np.ndarray:
-    """Queries per round, (rounds,): q spread evenly; round r gets ⌊(r+1)q/R⌋ − ⌊rq/R⌋."""
-    if rounds < 1:
-        raise ValueError("no rounds after seeding: the budget is too small")
-    edges = (np.arange(rounds + 1) * n_queries) // rounds
-    return np.diff(edges)
 
 
 def _make_model(cfg: PBMORLConfig, seed: int):
@@ -176,72 +94,12 @@ def _make_model(cfg: PBMORLConfig, seed: int):
     return LinearWeightPosterior(seed=seed)
 
 
-@dataclass(frozen=True, eq=False)
-class _Plan:
-    """How a run spends its budget: K slots (the seeding ``weights``, (K, m)) × ``iterations``
-    MOPPO iterations, the first ``seeding`` of them seeding, then rounds of ``round_iters``
-    iterations; round r asks ``schedule[r]`` queries."""
-
-    weights: np.ndarray
-    moppo: MOPPOConfig
-    iterations: int
-    seeding: int
-    round_iters: list[int]
-    schedule: np.ndarray
-
-    @classmethod
-    def of(cls, task_id: str, budget: Budget, cfg: PBMORLConfig) -> _Plan:
-        """Budget to iterations, refusing one with no round. Rounds are
-        ``iterations_per_round`` long; the last also takes the iterations left over, so every
-        policy trains the budget's whole number of iterations, like a one-network method's."""
-        spec = envs.task_spec(task_id)
-        weights = das_dennis(spec.n_obj, cfg.weight_divisions)
-        K = len(weights)
-        moppo_cfg = cfg.moppo.resolve(task_id)
-        per_iteration, total = K * moppo_cfg.batch_size, budget.total(K)
-        iterations = iterations_for(PBMORL.name, task_id, total, per_iteration,
-                                    f"one rollout of all {K} tasks")
-        share = cfg.seeding_share if cfg.seeding_share is not None else spec.seeding_share
-        seeding = max(1, int(np.ceil(share * total / per_iteration - 1e-9)))
-        rounds = (iterations - seeding) // cfg.iterations_per_round
-        if rounds < 1:
-            raise ValueError(
-                f"PBMORL on {task_id}: budget {total} env steps ({iterations} iterations of "
-                f"{per_iteration} steps) leaves no round of {cfg.iterations_per_round} "
-                f"iteration(s) after {seeding} seeding iteration(s)")
-        schedule = query_schedule(cfg.n_queries, rounds)
-        if schedule.max(initial=0) > K:
-            raise ValueError(
-                f"PBMORL: {cfg.n_queries} queries over {rounds} rounds would need "
-                f"{schedule.max()} queries in one round, more than the {K} policies of a round; "
-                "lower n_queries or raise the budget")
-        round_iters = [cfg.iterations_per_round] * rounds
-        round_iters[-1] += iterations - seeding - rounds * cfg.iterations_per_round
-        return cls(weights, moppo_cfg, iterations, seeding, round_iters, schedule)
-
-
-def check_budget(task_id: str, budget: Budget, config: PBMORLConfig | dict | None = None
-                 ) -> dict[str, Any]:
-    """How a run would spend ``budget`` on ``task_id``, worked out without training: MOPPO
-    iterations in all, seeding iterations, rounds and the queries of each round.
-
-    Raises:
-        ValueError: the config is invalid, or the budget leaves no round after seeding or
-            more queries in a round than the round has policies (as :meth:`PBMORL.run` would).
-    """
-    cfg = PBMORLConfig.coerce(config)
-    cfg.validate()
-    plan = _Plan.of(task_id, budget, cfg)
-    return {"iterations": plan.iterations, "seeding": plan.seeding,
-            "rounds": len(plan.round_iters), "query_schedule": plan.schedule.tolist()}
-
-
 @dataclass(eq=False)
 class _Run(Resumable):
     """The state of one PBMORL run, shared by its phases (seed, elicit, translate, train)."""
 
     cfg: PBMORLConfig
-    plan: _Plan
+    plan: RunPlan
     task_id: str
     trainer: MOPPO
     rec: RunRecorder
@@ -328,7 +186,7 @@ class PBMORL(AlgorithmBase):
                cfg: PBMORLConfig, progress: bool) -> _Run:
         """The plan, the trainer (seeding with ``seeding_scalarization``), the record and the
         run state."""
-        plan = _Plan.of(task_id, budget, cfg)
+        plan = RunPlan.of(task_id, budget, cfg)
         K, m = plan.weights.shape
         trainer = MOPPO(task_id, plan.weights,
                         replace(plan.moppo, scalarization=cfg.seeding_scalarization), seed=seed,
