@@ -13,6 +13,7 @@ import envs
 from pbmorl.core.weights import das_dennis
 from reproduce import table6, table7
 from reproduce.grid import plan as plan_mod
+from reproduce.grid import plan_text
 from reproduce.grid.budgets import get_budget
 from reproduce.grid.plan import (
     PlannedRun,
@@ -99,7 +100,7 @@ def test_estimate_scales_with_measured_speeds(tmp_path):
     ant = next(r for r in runs if r.spec.task_id == "MO-Ant-v2")
     check = SpeedCheck()
     for r in runs + [PlannedRun(r.label, r.probe, r.probe) for r in runs]:
-        key = plan_mod._key(r.spec, runs)
+        key = plan_mod.speed_key(r.spec, runs)
         check.speeds[key] = (_speed(r.spec.task_id, key[2], 1000.0, 500.0, 1.0, 1.0)
                              if r.spec.task_id == "MO-Swimmer-v2"
                              else _speed(r.spec.task_id, key[2], 250.0, 125.0, 3.0, 6.0))
@@ -126,14 +127,14 @@ def test_a_population_is_measured_with_its_own_k(tmp_path):
     items = [i for i in _items(table6.EXPERIMENT, budget)
              if i[1].task_id == "MO-Swimmer-v2" and i[1].algorithm in ("PBMORL", "MOMPO")]
     runs = plan_runs(items, str(tmp_path))
-    ks = {r.spec.algorithm: plan_mod._key(r.spec, runs)[2] for r in runs}
+    ks = {r.spec.algorithm: plan_mod.speed_key(r.spec, runs)[2] for r in runs}
     assert ks == {"PBMORL": 6, "MOMPO": 1}
     pb = next(r for r in runs if r.spec.algorithm == "PBMORL")
     check = SpeedCheck()
-    check.speeds[plan_mod._key(pb.probe, runs)] = _speed("MO-Swimmer-v2", 6, 600.0, 300.0,
+    check.speeds[plan_mod.speed_key(pb.probe, runs)] = _speed("MO-Swimmer-v2", 6, 600.0, 300.0,
                                                          0.5, 0.5)
     check.probes[("PBMORL", "mujoco")] = Probe(pb.probe, 3 * (600 / 600 + 300 / 300), 600, 300)
-    factor, share = plan_mod._factor(check.probes[("PBMORL", "mujoco")], check, runs)
+    factor, share = plan_mod.factor(check.probes[("PBMORL", "mujoco")], check, runs)
     assert factor == pytest.approx(3.0) and share == pytest.approx(1.0)
 
 
@@ -211,7 +212,7 @@ def _swimmer_mompo(tmp_path):
     runs = plan_runs(items, str(tmp_path))
     check = SpeedCheck()
     for r in runs + [PlannedRun(r.label, r.probe, r.probe) for r in runs]:
-        key = plan_mod._key(r.spec, runs)
+        key = plan_mod.speed_key(r.spec, runs)
         check.speeds[key] = _speed(r.spec.task_id, key[2], 1000.0, 500.0, 1.0, 1.0)
     return runs, check
 
@@ -220,7 +221,7 @@ def test_each_speed_line_says_whose_settings_it_measured(tmp_path):
     """The run's settings and the smoke probe's are two MOPPO lines with the same task and K:
     each says which it is and its settings (issue 35: two lines nothing told apart)."""
     runs, check = _swimmer_mompo(tmp_path)
-    text = plan_mod.format_plan("table6", runs, check, workers=2)
+    text = plan_text.format_plan("table6", runs, check, workers=2)
     lines = [ln for ln in text.splitlines() if ln.startswith("  MOPPO MO-Swimmer-v2, K = 1")]
     run_moppo = runs[0].spec.config["moppo"]
     probe_moppo = runs[0].probe.config["moppo"]
@@ -236,7 +237,7 @@ def test_runs_left_are_listed_longest_first_grouped_by_estimate(tmp_path):
     runs[0] = PlannedRun(runs[0].label, runs[0].spec, runs[0].probe, done=True)
     low = [3600.0 if r.spec.preference == "f2" else 60.0 for r in runs]
     high = [7200.0 if r.spec.preference == "f2" else 90.0 for r in runs]
-    lines = plan_mod.per_run_lines(runs, low, high)
+    lines = plan_text.per_run_lines(runs, low, high)
     f1_seeds = sorted(r.spec.seed for r in runs if r.spec.preference == "f1" and not r.done)
     f2_seeds = sorted(r.spec.seed for r in runs if r.spec.preference == "f2" and not r.done)
     assert lines[1] == (f"  MOMPO MO-Swimmer-v2 f2 seeds {','.join(map(str, f2_seeds))} "
@@ -245,4 +246,4 @@ def test_runs_left_are_listed_longest_first_grouped_by_estimate(tmp_path):
                         f"({len(f1_seeds)} runs): 0:01:00 – 0:01:30 each")
     assert len(lines) == 3
     done = [PlannedRun(r.label, r.spec, r.probe, done=True) for r in runs]
-    assert plan_mod.per_run_lines(done, low, high) == ["no run left to train"]
+    assert plan_text.per_run_lines(done, low, high) == ["no run left to train"]

@@ -20,7 +20,8 @@ from pbmorl.core.moppo.execution import update_threads, updating_in_threads
 from reproduce.grid import cli
 from reproduce.grid.budgets import get_budget
 from reproduce.grid.experiments import get_experiment
-from reproduce.grid.plan import SpeedCheck, per_run_lines
+from reproduce.grid.plan import SpeedCheck
+from reproduce.grid.plan_text import per_run_lines
 from reproduce.grid.runner import execute, run_grid
 from tests.test_records_unchanged import _strip  # records without timings and machine
 

@@ -24,7 +24,8 @@ from pbmorl.core.interface import RunResult
 from reproduce.grid import registry
 from reproduce.grid.budgets import BUDGETS, PROTOCOLS, BudgetLevel, get_budget
 from reproduce.grid.experiments import Experiment
-from reproduce.grid.plan import PlannedRun, brief, estimate_s, format_plan, plan_runs, speed_check
+from reproduce.grid.plan import PlannedRun, estimate_s, plan_runs, speed_check
+from reproduce.grid.plan_text import brief, format_plan
 from reproduce.grid.runner import RECORD_ROOT, GridStopped, RecordStore, RunSpec, run_grid
 
 __all__ = ["parse", "add_grid_arguments", "parse_checked", "run_experiment", "run_or_load",
