@@ -13,7 +13,9 @@ go2.md §7). Written under ``results/<budget>/``: ``<name>.csv`` (tidy: one row 
 metric, mean, std, seeds, the paper's value), ``<name>_seeds.csv`` (every run's chosen policy),
 ``<name>_claims.csv`` (Tables 1 and 5: the paper's claims, ours beside the paper's, and whether
 each holds), ``.md`` and ``.tex``; the chosen policy of every run under ``policies/<name>/`` and,
-with ``--videos``, a GIF of each PBMORL run's under ``videos/`` (:mod:`reproduce.go2.go2_outputs`).
+with ``--videos``, a GIF of each PBMORL run's under ``videos/`` (:mod:`reproduce.go2.go2_outputs`);
+``<name>_pbmorl.{csv,md,png,pdf}``: every policy the PBMORL runs evaluated, with its training
+weight and speed (:mod:`reproduce.go2.go2_steering`).
 """
 
 from __future__ import annotations
@@ -370,10 +372,14 @@ def _report(name: str, what: str, folder: str, done: list[str], skipped: list[st
 def go2_table_main(exp: Go2Experiment, argv: Sequence[str] | None = None) -> int:
     """The ``main`` of a Go2 table module (with ``--videos``, a GIF per PBMORL run)."""
     from reproduce.go2.go2_outputs import write_go2_policies, write_videos
+    from reproduce.go2.go2_steering import write_steering
 
     ctx = run_go2(exp, argv)
     if not (ctx.skipped or ctx.planned):
         write_go2_table(ctx)
+        steering = write_steering(ctx)
+        if steering:
+            print(f"{exp.name}: PBMORL's evaluated policies in {', '.join(steering)}", flush=True)
         _report(exp.name, "chosen policies", os.path.join(ctx.out, "policies", exp.name),
                 *write_go2_policies(ctx))
         if ctx.videos is not None:
