@@ -52,6 +52,9 @@ Evaluating the 6 policies after every iteration took 0.29 of a PBMORL Go2 run's 
 Zen 3 core, 2026-12-24: 3.9 s against 9.4 s of training per iteration). The test runs are still 5
 of 20 s, so the EP and Table 1 are scored as at ``go2-4m``; the EP holds round-end (generation-end)
 policies only. Scalarised PPO evaluates every 40 iterations, as at ``go2-walk``.
+Its three-seed learning check (``python -m reproduce.go2_walk --budget go2-8m --seeds 3 --rows
+'Scalarized PPO basic reward [0.9, 0.1]'``, ``results/go2-8m/partial/``; Zen 3, 2026-12-24) does
+not back the level yet: seed 1 walks from 2.2×10^6 steps, seeds 0 and 2 stand to 8×10^6.
 
 Everything else (seeding share, subtask counts, algorithm hyperparameters) is the algorithms'
 defaults. Evaluation steps are counted separately and not charged.
