@@ -29,7 +29,10 @@ from reproduce.grid.budgets import BudgetLevel
 from reproduce.grid.experiments import budget_spec
 from reproduce.grid.runner import RunSpec
 
-__all__ = ["Go2Row", "Go2Experiment", "GO2_EXPERIMENTS", "get_go2_experiment", "go2_seeds"]
+__all__ = ["Go2Row", "Go2Experiment", "GO2_EXPERIMENTS", "get_go2_experiment", "go2_seeds",
+           "WALK_SPEED"]
+
+WALK_SPEED = 1.0  # m/s: a policy walks at this average speed with every test run surviving
 
 PROFILES = tuple(GO2_PROFILES)  # stationary, moderate, high
 

@@ -5,7 +5,7 @@ A Go2 table row scores one policy, the DM's choice from the EP. Whether the meth
 offered a walking policy is a question about the rest of the run: which weights translation gave
 the slots (``extra["predictions"]``: the K tasks of every translation, exploitation keeping the
 stored policy's weight, exploration moving it), and which of the evaluated policies moved. A
-policy **walks** when its average speed is at least :data:`reproduce.go2.go2_walk.SPEED_TARGET`
+policy **walks** when its average speed is at least :data:`reproduce.go2.go2_experiments.WALK_SPEED`
 (1.0 m/s) with every test episode surviving (the learning check's criterion).
 
 Written beside the table (``<out>/<name>_pbmorl.*``):
@@ -32,17 +32,19 @@ import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 
 from pbmorl.core.interface import RunResult  # noqa: E402
-from reproduce.go2.go2_tables import Go2Context  # noqa: E402
-from reproduce.go2.go2_walk import SPEED_TARGET  # noqa: E402
+from reproduce.go2.go2_experiments import WALK_SPEED  # noqa: E402
 from reproduce.report.figures import save_as  # noqa: E402
 
 __all__ = ["steering_frame", "steering_summary", "write_steering"]
+
+# ``ctx`` below is a :class:`reproduce.go2.go2_tables.Go2Context` (not imported: go2_tables calls
+# this module, as it calls :mod:`reproduce.go2.go2_outputs`)
 
 COLUMNS = ["row", "seed", "env_steps", "iteration", "slot", "w_speed", "speed", "torque",
            "survived", "walks"]
 
 
-def _pbmorl_runs(ctx: Go2Context) -> list[tuple[str, int, RunResult]]:
+def _pbmorl_runs(ctx) -> list[tuple[str, int, RunResult]]:
     """(row name, seed, record) of each PBMORL run: the row's label with its preference (the
     three profiles of Table 1 share the label "PBMORL")."""
     return [(f"{row.label} ({row.paper_preference})" if row.paper_preference else row.label,
@@ -50,10 +52,10 @@ def _pbmorl_runs(ctx: Go2Context) -> list[tuple[str, int, RunResult]]:
 
 
 def _walks(speed: float, survived: float) -> bool:
-    return bool(speed >= SPEED_TARGET and survived >= 1.0)
+    return bool(speed >= WALK_SPEED and survived >= 1.0)
 
 
-def steering_frame(ctx: Go2Context) -> pd.DataFrame:
+def steering_frame(ctx) -> pd.DataFrame:
     """One row per evaluated slot of every PBMORL run of ``ctx`` (:data:`COLUMNS`); env steps
     are the training env steps per policy before the evaluation (the record's count over K)."""
     out = []
@@ -121,10 +123,10 @@ def _run_lines(label: str, seed: int, r: RunResult, part: pd.DataFrame) -> list[
     return lines + [""]
 
 
-def steering_summary(ctx: Go2Context, frame: pd.DataFrame) -> str:
+def steering_summary(ctx, frame: pd.DataFrame) -> str:
     """The Markdown report (module docstring), with the command."""
     lines = [f"# {ctx.exp.name}: where PBMORL steered", "", f"Command: `{ctx.command}`", "",
-             f"A policy walks at ≥ {SPEED_TARGET} m/s with every test episode surviving. "
+             f"A policy walks at ≥ {WALK_SPEED} m/s with every test episode surviving. "
              "Weights are on f1, the speed objective (f2: energy). Env steps are per policy.", ""]
     for label, seed, r in _pbmorl_runs(ctx):
         part = frame[(frame.row == label) & (frame.seed == seed)]
@@ -132,7 +134,7 @@ def steering_summary(ctx: Go2Context, frame: pd.DataFrame) -> str:
     return "\n".join(lines)
 
 
-def _figure(ctx: Go2Context, frame: pd.DataFrame) -> plt.Figure:
+def _figure(ctx, frame: pd.DataFrame) -> plt.Figure:
     runs = _pbmorl_runs(ctx)
     fig, axes = plt.subplots(2, len(runs), figsize=(4.6 * len(runs), 6.2), squeeze=False,
                              sharex="col", layout="constrained")
@@ -141,7 +143,7 @@ def _figure(ctx: Go2Context, frame: pd.DataFrame) -> plt.Figure:
         top, bottom = axes[0, j], axes[1, j]
         x = part.env_steps / 1e6
         sc = top.scatter(x, part.speed, c=part.w_speed, cmap="viridis", vmin=0, vmax=1, s=6)
-        top.axhline(SPEED_TARGET, color="k", lw=0.8, ls="--")
+        top.axhline(WALK_SPEED, color="k", lw=0.8, ls="--")
         ep = r.extra.get("ep_measures") or []
         if ep:  # the EP's speeds at the end of the run
             end = part.env_steps.max() / 1e6
@@ -167,7 +169,7 @@ def _figure(ctx: Go2Context, frame: pd.DataFrame) -> plt.Figure:
     return fig
 
 
-def write_steering(ctx: Go2Context) -> list[str]:
+def write_steering(ctx) -> list[str]:
     """Write the three outputs for the PBMORL runs of ``ctx`` (none where it has none); returns
     the paths written."""
     if not _pbmorl_runs(ctx):

@@ -32,7 +32,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import pandas as pd  # noqa: E402
 
 from pbmorl.core.interface import RunResult  # noqa: E402
-from reproduce.go2.go2_experiments import Go2Row, get_go2_experiment  # noqa: E402
+from reproduce.go2.go2_experiments import WALK_SPEED, Go2Row, get_go2_experiment  # noqa: E402
 from reproduce.go2.go2_tables import run_go2  # noqa: E402
 from reproduce.report.figures import save_as  # noqa: E402
 
@@ -40,7 +40,7 @@ __all__ = ["ROWS", "SPEED_TARGET", "STEP_LIMIT", "curve_frame", "first_walking",
            "speed_leaning_runs"]
 
 ROWS = ("Scalarized PPO basic reward [0.9, 0.1]", "Scalarized PPO basic reward [0.1, 0.9]")
-SPEED_TARGET = 1.0  # m/s, average over the test episodes (issue 23)
+SPEED_TARGET = WALK_SPEED  # m/s, average over the test episodes (issue 23)
 STEP_LIMIT = 20_000_000  # env steps within which the speed-leaning run must reach it
 
 
