@@ -33,6 +33,7 @@ import signal
 import sys
 import threading
 import time
+from collections.abc import Sequence
 
 os.environ.setdefault("MUJOCO_GL", "egl")
 
@@ -185,21 +186,10 @@ def _checked_options(a: argparse.Namespace, config_class: type
     return config, video
 
 
-def _run(a: argparse.Namespace, lock) -> int:
-    from pbmorl.algorithm import PBMORL
-    from pbmorl.core.decision import ConsoleDM
-    from pbmorl.core.interface import Budget, RunResult, RunStoppedError
-    from pbmorl.interactive.dm import LoggedDM, WebDM
-    from pbmorl.interactive.server import SessionState, start_server
+def _open_session(a: argparse.Namespace, lock, config):
+    """The session folder ``a.session`` (made and locked when new); ``None`` after an error."""
     from pbmorl.interactive.session import Session, SessionMismatchError
 
-    try:  # check the options before a session is touched or a URL printed
-        config, video = _checked_options(a, PBMORL.config_class)
-    except (ValueError, TypeError, KeyError) as err:
-        text = err.args[0] if isinstance(err, KeyError) and err.args else err
-        print(f"error: {text}", file=sys.stderr)
-        return 2
-    import envs
     if not lock.held:  # a new session directory
         os.makedirs(a.session, exist_ok=True)
         _take(lock)
@@ -211,36 +201,43 @@ def _run(a: argparse.Namespace, lock) -> int:
             "config": config if config is not None or exists else {}})
     except SessionMismatchError as err:
         print(f"error: {err}", file=sys.stderr)
-        return 2
-    args = session.args
-    spec = envs.task_spec(args["task"])
-    n_queries = PBMORL.config_class.coerce(args["config"]).n_queries
+        return None
     note = (f"resuming session {session.root}: {len(session.answers)} recorded answers"
             if session.resumed else f"new session {session.root}")
     if a.default_session:
         note += " (the default folder; --session DIR picks another)"
     print(note, flush=True)
+    return session
 
-    def run(dm) -> RunResult:
-        return PBMORL().run(args["task"], Budget(int(args["budget"])), int(args["seed"]),
-                            decision_maker=dm, config=args["config"], progress=not a.quiet)
+
+def _run_console(run, session, objective_names: Sequence[str]) -> int:
+    """The run with questions asked at the terminal; the exit status."""
+    from pbmorl.core.decision import ConsoleDM
+    from pbmorl.core.interface import RunStoppedError
+    from pbmorl.interactive.dm import LoggedDM
 
     result_path = session.path("result.json")
-    if a.console:
-        try:
-            result = run(LoggedDM(ConsoleDM(spec.objective_names), session))
-        except RunStoppedError as err:
-            print(f"{err}; rerun to resume", file=sys.stderr)
-            return 0
-        except ValueError as err:
-            print(f"error: {err}", file=sys.stderr)
-            return 2
-        result.save(result_path)
-        print(f"done: {len(result.ep_objectives)} EP policies; result in {result_path}")
+    try:
+        result = run(LoggedDM(ConsoleDM(objective_names), session))
+    except RunStoppedError as err:
+        print(f"{err}; rerun to resume", file=sys.stderr)
         return 0
+    except ValueError as err:
+        print(f"error: {err}", file=sys.stderr)
+        return 2
+    result.save(result_path)
+    print(f"done: {len(result.ep_objectives)} EP policies; result in {result_path}")
+    return 0
 
-    state = SessionState(session, page_info(args["task"], n_queries, int(args["budget"]),
-                                            int(args["seed"])))
+
+def _run_web(a: argparse.Namespace, run, session, info: dict, video) -> int:
+    """The run with questions asked on the browser page (served until stopped); the status."""
+    from pbmorl.core.interface import RunResult, RunStoppedError
+    from pbmorl.interactive.dm import WebDM
+    from pbmorl.interactive.server import SessionState, start_server
+
+    result_path = session.path("result.json")
+    state = SessionState(session, info)
     port = a.port
     if not port and os.path.exists(session.path("server.json")):
         port = int(session.read_json("server.json").get("port", 0))
@@ -280,3 +277,31 @@ def _run(a: argparse.Namespace, lock) -> int:
         server.shutdown()
         server.server_close()
     return status
+
+
+def _run(a: argparse.Namespace, lock) -> int:
+    from pbmorl.algorithm import PBMORL
+    from pbmorl.core.interface import Budget, RunResult
+
+    try:  # check the options before a session is touched or a URL printed
+        config, video = _checked_options(a, PBMORL.config_class)
+    except (ValueError, TypeError, KeyError) as err:
+        text = err.args[0] if isinstance(err, KeyError) and err.args else err
+        print(f"error: {text}", file=sys.stderr)
+        return 2
+    import envs
+    session = _open_session(a, lock, config)
+    if session is None:
+        return 2
+    args = session.args
+    spec = envs.task_spec(args["task"])
+
+    def run(dm) -> RunResult:
+        return PBMORL().run(args["task"], Budget(int(args["budget"])), int(args["seed"]),
+                            decision_maker=dm, config=args["config"], progress=not a.quiet)
+
+    if a.console:
+        return _run_console(run, session, spec.objective_names)
+    n_queries = PBMORL.config_class.coerce(args["config"]).n_queries
+    info = page_info(args["task"], n_queries, int(args["budget"]), int(args["seed"]))
+    return _run_web(a, run, session, info, video)

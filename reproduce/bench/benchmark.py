@@ -115,7 +115,8 @@ def bench_envs(
     return records
 
 
-def main(argv: Sequence[str] | None = None) -> int:
+def build_parser() -> argparse.ArgumentParser:
+    """The benchmark CLI: one subcommand per speed report."""
     parser = argparse.ArgumentParser(
         prog="python -m reproduce.benchmark",
         description="Speed reports: 'envs' measures the batched simulator against MuJoCo's "
@@ -169,6 +170,40 @@ def main(argv: Sequence[str] | None = None) -> int:
                         help="its budget (default smoke)")
     p_plan.add_argument("--workers", type=int, default=2, help="local workers (default 2)")
     p_plan.add_argument("--output", default=None, help="also write the JSON line to this file")
+    return parser
+
+
+def _measure(args: argparse.Namespace, parser: argparse.ArgumentParser) -> list[dict]:
+    """Run the subcommand ``args.what``; its records (one dict per JSON line)."""
+    if args.what == "envs":
+        return bench_envs(args.tasks, args.num_envs, args.steps, args.threads, args.repeats)
+    if args.what == "whole":
+        from reproduce.bench.bench_whole import bench_whole
+
+        return bench_whole(args.tasks, args.iterations, args.repeats, args.slots,
+                           args.num_steps, args.budget, args.eval_every)
+    if args.what == "gp":
+        from reproduce.bench.bench_gp import bench_gp
+
+        return [bench_gp(args.repeats)]
+    if args.what == "plan":
+        from reproduce.bench.bench_plan import bench_plan
+
+        try:
+            return [bench_plan(args.module, args.budget, args.workers)]
+        except ValueError as err:
+            parser.error(str(err))
+    from reproduce.bench.bench_moppo import bench_moppo
+
+    if not all(envs.task_spec(t).mujoco_physics for t in args.tasks):
+        parser.error("moppo: MuJoCo-physics tasks only (the ratio needs a physics limit)")
+    return bench_moppo(args.tasks, args.iterations, args.threads, sb3=not args.no_sb3,
+                       repeats=args.repeats, torch_threads=args.torch_threads,
+                       num_steps=args.num_steps, update_threads=args.update_threads)
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = build_parser()
     args = parser.parse_args(argv)
 
     for task in getattr(args, "tasks", []):
@@ -186,32 +221,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     )
     context = {"mujoco": mujoco.__version__, "python": platform.python_version(),
                "machine": platform.machine(), "command": command}
-    if args.what == "envs":
-        records = bench_envs(args.tasks, args.num_envs, args.steps, args.threads, args.repeats)
-    elif args.what == "whole":
-        from reproduce.bench.bench_whole import bench_whole
-
-        records = bench_whole(args.tasks, args.iterations, args.repeats, args.slots,
-                              args.num_steps, args.budget, args.eval_every)
-    elif args.what == "gp":
-        from reproduce.bench.bench_gp import bench_gp
-
-        records = [bench_gp(args.repeats)]
-    elif args.what == "plan":
-        from reproduce.bench.bench_plan import bench_plan
-
-        try:
-            records = [bench_plan(args.module, args.budget, args.workers)]
-        except ValueError as err:
-            parser.error(str(err))
-    else:
-        from reproduce.bench.bench_moppo import bench_moppo
-
-        if not all(envs.task_spec(t).mujoco_physics for t in args.tasks):
-            parser.error("moppo: MuJoCo-physics tasks only (the ratio needs a physics limit)")
-        records = bench_moppo(args.tasks, args.iterations, args.threads, sb3=not args.no_sb3,
-                              repeats=args.repeats, torch_threads=args.torch_threads,
-                              num_steps=args.num_steps, update_threads=args.update_threads)
+    records = _measure(args, parser)
     lines = []
     for rec in records:
         line = json.dumps({**rec, **context})
