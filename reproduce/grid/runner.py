@@ -281,6 +281,8 @@ def _schedule(todo: list[RunSpec], store: RecordStore, ex: Any, results: dict, f
               bar: GridProgress, locked: str, poll_s: float,
               check: Any = lambda: None, admit: Callable[[RunSpec], bool] = lambda _: True
               ) -> None:
+    """Keep ``ex``'s slots busy with ``todo`` (longest first) until every run is stored, failed,
+    deferred or, under ``locked="skip"``, held elsewhere."""
     pending, waiting = deque(todo), []
     inflight: dict[Any, RunSpec] = {}
     try:
@@ -288,54 +290,65 @@ def _schedule(todo: list[RunSpec], store: RecordStore, ex: Any, results: dict, f
             check()
             while pending and len(inflight) < ex.slots:
                 s = pending.popleft()
-                if (r := store.load(s, warn=False)) is not None:  # finished meanwhile elsewhere
-                    results[s] = r
-                    bar.done(s, ran=False)
-                elif not admit(s):  # left for a later part of the grid
-                    continue
-                elif not store.lock(s):
+                if _settled(s, store, results, bar) or not admit(s):  # not admitted: left
+                    continue                                          # for a later part
+                if not store.lock(s):
                     if locked == "wait":
                         waiting.append(s)
-                elif (r := store.load(s, warn=False)) is not None:  # finished just before
+                elif _settled(s, store, results, bar):  # finished just before the lock
                     store.unlock(s)
-                    results[s] = r
-                    bar.done(s, ran=False)
                 else:
-                    try:
-                        if registry.algorithm_class(s.algorithm).checkpoints:
-                            write_note(store.checkpoint_path(s), s, store.root)
-                        inflight[ex.submit(s, store.checkpoint_path(s))] = s
-                    except BaseException:
-                        store.unlock(s)
-                        raise
+                    _submit(s, store, ex, inflight)
             bar.poll({s: progress_path(store.checkpoint_path(s)) for s in inflight.values()})
             if inflight:
-                for h in ex.wait(list(inflight), min(poll_s, CHECK_S) if waiting else CHECK_S):
-                    s = inflight[h]  # still in flight (its lock released on a stop) until saved
-                    try:
-                        r = ex.result(h)
-                    except RunInterrupted:
-                        raise
-                    except Exception as err:
-                        failures.append((s, err))
-                    else:
-                        store.save(s, r)
-                        results[s] = r
-                        bar.done(s)
-                    store.unlock(s)
-                    del inflight[h]
+                _collect(ex, inflight, store, results, failures, bar,
+                         min(poll_s, CHECK_S) if waiting else CHECK_S)
             still = []
             for s in waiting:
-                if (r := store.load(s, warn=False)) is not None:
-                    results[s] = r
-                    bar.done(s, ran=False)
-                elif not store.held(s):
-                    pending.append(s)
-                else:
-                    still.append(s)
+                if not _settled(s, store, results, bar):
+                    (still if store.held(s) else pending).append(s)
             waiting = still
             if waiting and not pending and not inflight:
                 time.sleep(poll_s)
     finally:
         for s in inflight.values():
             store.unlock(s)
+
+
+def _settled(s: RunSpec, store: RecordStore, results: dict, bar: GridProgress) -> bool:
+    """Whether another process finished ``s`` meanwhile (its record loaded into ``results``)."""
+    if (r := store.load(s, warn=False)) is None:
+        return False
+    results[s] = r
+    bar.done(s, ran=False)
+    return True
+
+
+def _submit(s: RunSpec, store: RecordStore, ex: Any, inflight: dict) -> None:
+    """Start the locked run ``s`` on ``ex`` (its checkpoint note first); unlock it on failure."""
+    try:
+        if registry.algorithm_class(s.algorithm).checkpoints:
+            write_note(store.checkpoint_path(s), s, store.root)
+        inflight[ex.submit(s, store.checkpoint_path(s))] = s
+    except BaseException:
+        store.unlock(s)
+        raise
+
+
+def _collect(ex: Any, inflight: dict, store: RecordStore, results: dict, failures: list,
+             bar: GridProgress, timeout_s: float) -> None:
+    """Wait up to ``timeout_s`` for runs in flight; store each finished one, note each failure."""
+    for h in ex.wait(list(inflight), timeout_s):
+        s = inflight[h]  # still in flight (its lock released on a stop) until saved
+        try:
+            r = ex.result(h)
+        except RunInterrupted:
+            raise
+        except Exception as err:
+            failures.append((s, err))
+        else:
+            store.save(s, r)
+            results[s] = r
+            bar.done(s)
+        store.unlock(s)
+        del inflight[h]
