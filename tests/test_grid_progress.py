@@ -5,6 +5,8 @@ from __future__ import annotations
 
 import json
 import os
+import threading
+import time
 
 import pytest
 
@@ -99,3 +101,26 @@ def test_time_left_is_the_units_left_at_this_process_speed(tmp_path, monkeypatch
     sink(30, 100)  # 10 units in 100 s: 70 left take 700 s
     assert seconds_left(path) == pytest.approx(700.0)
     assert seconds_left(str(tmp_path / "missing")) is None
+
+
+def test_the_bar_follows_a_run_that_blocks_the_scheduler(tmp_path, monkeypatch):
+    """An in-process run (workers=1) returns only at its end: the watcher thread reads its
+    progress file meanwhile, so the bar moves while the run is still going."""
+    monkeypatch.setattr(grid_progress, "READ_EVERY_S", 0.01)
+    a = _spec(0, 1000)
+    bar = GridProgress([a], [], on=False)
+    path = str(tmp_path / "a")
+    sink = ProgressFile(path, every_s=0.0)
+    with bar.watching({a: path}):  # the body stands for the blocking run
+        sink(1, 4)
+        deadline = time.monotonic() + 10.0
+        while a not in bar.live and time.monotonic() < deadline:
+            time.sleep(0.01)
+        assert bar.live[a][1] == 0.25
+        sink(3, 4)
+        while bar.live[a][1] < 0.75 and time.monotonic() < deadline:
+            time.sleep(0.01)
+        assert bar.live[a][1] == 0.75
+    threads = [t.name for t in threading.enumerate()]
+    assert "grid-progress" not in threads  # the watcher ends with the run
+    bar.bar.close()

@@ -11,9 +11,11 @@ this process's lifetime only (a resumed run's earlier part is not counted as spe
 
 from __future__ import annotations
 
+import contextlib
 import json
+import threading
 import time
-from collections.abc import Iterable, Sequence
+from collections.abc import Iterable, Iterator, Sequence
 
 from tqdm import tqdm
 
@@ -116,6 +118,28 @@ class GridProgress:
         if now - self._read_at < READ_EVERY_S:
             return
         self._read_at = now
+        self._read(inflight)
+
+    @contextlib.contextmanager
+    def watching(self, inflight: dict[RunSpec, str]) -> Iterator[None]:
+        """Poll ``inflight``'s progress files from a background thread while the body runs: a
+        run executed in this process (``workers=1``) blocks the scheduler's own polls for
+        hours, and the bar would stand still until it ends."""
+        stop = threading.Event()
+
+        def watch() -> None:
+            while not stop.wait(READ_EVERY_S):
+                self._read(inflight)
+
+        thread = threading.Thread(target=watch, name="grid-progress", daemon=True)
+        thread.start()
+        try:
+            yield
+        finally:
+            stop.set()
+            thread.join()
+
+    def _read(self, inflight: dict[RunSpec, str]) -> None:
         for spec, path in inflight.items():
             f = read_fraction(path)
             if f is not None:

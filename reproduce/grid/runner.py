@@ -298,7 +298,7 @@ def _schedule(todo: list[RunSpec], store: RecordStore, ex: Any, results: dict, f
                 elif _settled(s, store, results, bar):  # finished just before the lock
                     store.unlock(s)
                 else:
-                    _submit(s, store, ex, inflight)
+                    _submit(s, store, ex, inflight, bar)
             bar.poll({s: progress_path(store.checkpoint_path(s)) for s in inflight.values()})
             if inflight:
                 _collect(ex, inflight, store, results, failures, bar,
@@ -324,12 +324,17 @@ def _settled(s: RunSpec, store: RecordStore, results: dict, bar: GridProgress) -
     return True
 
 
-def _submit(s: RunSpec, store: RecordStore, ex: Any, inflight: dict) -> None:
-    """Start the locked run ``s`` on ``ex`` (its checkpoint note first); unlock it on failure."""
+def _submit(s: RunSpec, store: RecordStore, ex: Any, inflight: dict, bar: GridProgress
+            ) -> None:
+    """Start the locked run ``s`` on ``ex`` (its checkpoint note first); unlock it on failure.
+    The bar follows the run's progress file meanwhile (an in-process run returns only at its
+    end)."""
     try:
         if registry.algorithm_class(s.algorithm).checkpoints:
             write_note(store.checkpoint_path(s), s, store.root)
-        inflight[ex.submit(s, store.checkpoint_path(s))] = s
+        live = {t: progress_path(store.checkpoint_path(t)) for t in [*inflight.values(), s]}
+        with bar.watching(live):
+            inflight[ex.submit(s, store.checkpoint_path(s))] = s
     except BaseException:
         store.unlock(s)
         raise
