@@ -249,3 +249,32 @@ def test_within_is_refused_with_plan_or_a_bad_number(capsys):
         with pytest.raises(SystemExit):
             table7.main(["--budget", "smoke", *bad])
     assert "--within" in capsys.readouterr().err
+
+
+def test_seed_list_runs_only_those_seeds_into_partial(uninterrupted, monkeypatch, tmp_path):
+    """--seed-list S trains seed S alone (not 0..S), loads nothing else, and writes under
+    partial/ naming the seeds."""
+    import reproduce.grid.runner as runner
+    ran, real = [], runner.execute
+
+    def execute(spec, **kw):
+        ran.append(spec)
+        return real(spec, **kw)
+    monkeypatch.setattr(runner, "execute", execute)
+    args = [*ARGS, "--runs", str(tmp_path / "runs"), "--out", str(tmp_path / "out"),
+            "--preferences", "f2", "--columns", "PGMORL", "--seed-list", "2"]
+    assert table7.main(args) == 0
+    assert [(s.algorithm, s.seed) for s in ran] == [("PGMORL", 2)]
+    md = (tmp_path / "out" / "partial" / "table7.md").read_text()
+    assert "Seeds: [2]." in md and "seeds 2 of the budget's" in md
+
+
+@pytest.mark.parametrize("bad, says", [
+    (["--seeds", "2", "--seed-list", "1"], "do not go together"),
+    (["--seed-list", "1", "1"], "distinct seeds >= 0"),
+    (["--seed-list", "-1"], "distinct seeds >= 0"),
+])
+def test_a_bad_seed_list_is_refused(bad, says, capsys):
+    with pytest.raises(SystemExit):
+        table7.main(["--budget", "smoke", *bad])
+    assert says in capsys.readouterr().err

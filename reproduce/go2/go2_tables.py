@@ -38,6 +38,8 @@ from reproduce.go2.go2_experiments import Go2Experiment, Go2Row, go2_seeds
 from reproduce.grid.budgets import BudgetLevel, get_budget, protocol_summary
 from reproduce.grid.cli import (
     add_grid_arguments,
+    all_seeds,
+    chosen_seeds,
     column_costs,
     parse_checked,
     run_or_load,
@@ -150,7 +152,7 @@ def run_go2(exp: Go2Experiment, argv: Sequence[str] | None, budget: str = "small
     if args.only and exp.task_id not in args.only:
         print(f"{exp.name}: skipped ({exp.task_id} is not in --only)", flush=True)
         return Go2Context(exp, budget, [], {}, out, "", 0, skipped=True)
-    seeds = list(range(args.seeds if args.seeds is not None else go2_seeds(budget)))
+    seeds = chosen_seeds(args, go2_seeds(budget))
     rows = _selected(exp.rows, args.rows)
     cells = [(row, seed) for row in rows for seed in seeds]
     specs: list[RunSpec] = [exp.spec(row, seed, budget) for row, seed in cells]
@@ -164,7 +166,7 @@ def run_go2(exp: Go2Experiment, argv: Sequence[str] | None, budget: str = "small
         return Go2Context(exp, budget, seeds, {}, out, command, len(cells), planned=True)
     results = run_or_load(specs, args, command, within_admission(planned, args))
     done = {cell: r for cell, r in zip(cells, results, strict=True) if r is not None}
-    whole = len(seeds) == go2_seeds(budget) and len(rows) == len(exp.rows)
+    whole = all_seeds(seeds, go2_seeds(budget)) and len(rows) == len(exp.rows)
     if args.no_run or not whole:  # never over a whole grid's outputs
         out = os.path.join(out, "partial")
     os.makedirs(out, exist_ok=True)

@@ -1,7 +1,7 @@
 """The command line every table and figure module shares:
 
     python -m reproduce.<name> [--budget smoke|small|paper] [--protocol paper|equal-compute]
-                               [--seeds K] [--executor local|ray] [--workers N]
+                               [--seeds K | --seed-list S ...] [--executor local|ray] [--workers N]
                                [--address ADDR] [--only TASK ...] [--plan [--cores N]]
 
 It runs the experiment's grid through the runner (finished runs are loaded from their records,
@@ -28,8 +28,9 @@ from reproduce.grid.plan import PlannedRun, estimate_s, plan_runs, speed_check
 from reproduce.grid.plan_text import brief, format_plan
 from reproduce.grid.runner import RECORD_ROOT, GridStopped, RecordStore, RunSpec, run_grid
 
-__all__ = ["parse", "add_grid_arguments", "parse_checked", "run_experiment", "run_or_load",
-           "Context", "show_plan", "plan_items", "within_admission"]
+__all__ = ["parse", "chosen_seeds", "all_seeds", "add_grid_arguments", "parse_checked",
+           "run_experiment", "run_or_load", "Context", "show_plan", "plan_items",
+           "within_admission"]
 
 
 class Context:
@@ -58,7 +59,8 @@ class Context:
             lines += ["", f"**Partial**: {len(self.results)} of {self.total} runs of the grid are "
                       "finished; rows without runs are missing and means cover the seeds done."]
         what = self.selection or (_partial_what(self.only, self.seeds, self.budget)
-                                  if self.only or len(self.seeds) != self.budget.seeds else "")
+                                  if self.only or not all_seeds(self.seeds, self.budget.seeds)
+                                  else "")
         if what:
             lines += ["", f"**Partial grid**: {what} (the whole grid's outputs are written one "
                       "folder up)."]
@@ -89,6 +91,9 @@ def add_grid_arguments(parser: argparse.ArgumentParser, seeds_help: str, only_he
                         help="paper (default: every policy trained in parallel gets the budget "
                              "B) or equal-compute (every method gets the same total B)")
     parser.add_argument("--seeds", type=int, default=None, help=seeds_help)
+    parser.add_argument("--seed-list", type=int, nargs="+", default=None, metavar="S",
+                        help="these seeds only, instead of 0..K-1 (for example the one seed an "
+                             "earlier part left); the outputs go under <out>/partial/")
     parser.add_argument("--executor", default="local", choices=["local", "ray"])
     parser.add_argument("--workers", type=int, default=None,
                         help="parallel runs (default: the usable CPUs, or the Ray cluster's)")
@@ -122,12 +127,30 @@ def add_grid_arguments(parser: argparse.ArgumentParser, seeds_help: str, only_he
                              "whole grid's table is written to <out>)")
 
 
+def chosen_seeds(args: argparse.Namespace, default: int) -> list[int]:
+    """The seeds a command runs: ``--seed-list`` (sorted), else 0..K-1 with K ``--seeds`` or
+    ``default`` (the budget's count)."""
+    if args.seed_list is not None:
+        return sorted(args.seed_list)
+    return list(range(args.seeds if args.seeds is not None else default))
+
+
+def all_seeds(seeds: Sequence[int], count: int) -> bool:
+    """Whether ``seeds`` are exactly a budget's seeds 0..count-1 (a whole grid's)."""
+    return list(seeds) == list(range(count))
+
+
 def parse_checked(parser: argparse.ArgumentParser, argv: Sequence[str] | None
                   ) -> argparse.Namespace:
     """Parse, refusing a seed or worker count below 1."""
     args = parser.parse_args(argv)
     if args.seeds is not None and args.seeds < 1:
         parser.error("--seeds must be >= 1")
+    if args.seed_list is not None:
+        if args.seeds is not None:
+            parser.error("--seeds and --seed-list do not go together: pick one")
+        if min(args.seed_list) < 0 or len(set(args.seed_list)) < len(args.seed_list):
+            parser.error(f"--seed-list takes distinct seeds >= 0, got {args.seed_list}")
     if args.workers is not None and args.workers < 1:
         parser.error("--workers must be >= 1")
     if args.whole_machine and (args.executor != "local" or (args.workers or 1) != 1):
@@ -182,7 +205,7 @@ def run_experiment(exp: Experiment, argv: Sequence[str] | None, what: str) -> Co
     args = parse(exp, argv, what)
     exp = exp.restricted(args.preferences)
     budget = get_budget(args.budget).with_protocol(args.protocol)
-    seeds = list(range(args.seeds if args.seeds is not None else budget.seeds))
+    seeds = chosen_seeds(args, budget.seeds)
     specs = exp.specs(budget, seeds, args.only)
     trained = exp.restricted(columns=args.columns)
     words = list(sys.argv[1:] if argv is None else argv)
@@ -195,7 +218,7 @@ def run_experiment(exp: Experiment, argv: Sequence[str] | None, what: str) -> Co
                            within_admission(planned, args))
     done = {s: r for s, r in zip(specs, results, strict=True) if r is not None}
     out = args.out or os.path.join("results", budget.folder)
-    whole = (not args.only and len(seeds) == budget.seeds and args.preferences is None
+    whole = (not args.only and all_seeds(seeds, budget.seeds) and args.preferences is None
              and args.columns is None)  # the budget's whole grid
     selection = _partial_what(args.only, seeds, budget, args.preferences, args.columns)
     if args.no_run or not whole:  # never over a whole grid's outputs
@@ -272,8 +295,10 @@ def _partial_what(only: Sequence[str] | None, seeds: Sequence[int], budget: Budg
         parts.append(f"--preferences {' '.join(preferences)}")
     if columns:
         parts.append(f"--columns {' '.join(map(shlex.quote, columns))} trained")
-    if len(seeds) != budget.seeds:
+    if list(seeds) == list(range(len(seeds))) and len(seeds) != budget.seeds:
         parts.append(f"{len(seeds)} of the budget's {budget.seeds} seeds")
+    elif not all_seeds(seeds, budget.seeds):
+        parts.append(f"seeds {', '.join(map(str, seeds))} of the budget's {budget.seeds}")
     return ", ".join(parts)
 
 
