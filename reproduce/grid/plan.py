@@ -46,6 +46,7 @@ from dataclasses import dataclass, field
 
 import envs
 from reproduce.grid import registry
+from reproduce.grid.idle_cpu import idlest_cpu
 from reproduce.grid.store import RecordStore, RunSpec
 
 __all__ = ["PlannedRun", "ColumnCost", "Speed", "Probe", "SpeedCheck", "plan_runs",
@@ -235,16 +236,17 @@ def _probe_tasks(runs: Sequence[PlannedRun], check: SpeedCheck) -> list[tuple[tu
 
 @contextmanager
 def one_core() -> Iterator[None]:
-    """Run the body on one CPU (the first this process may use), as a grid's worker does: the
-    grid runs one run per core, so a run measured on two cores would look up to twice as fast
-    as it runs there (physics threads follow the usable CPUs). No-op where affinity is not
-    supported."""
+    """Run the body on one CPU, as a grid's worker does: the grid runs one run per core, so a run
+    measured on two cores would look up to twice as fast as it runs there (physics threads
+    follow the usable CPUs). The CPU is the idlest this process may use
+    (:func:`reproduce.grid.idle_cpu.idlest_cpu`), so that a busy process on a fixed first CPU
+    does not halve the measured speed. No-op where affinity is not supported."""
     try:
         allowed = os.sched_getaffinity(0)
     except AttributeError:  # not on Linux
         yield
         return
-    os.sched_setaffinity(0, {min(allowed)})
+    os.sched_setaffinity(0, {idlest_cpu(allowed)})
     try:
         yield
     finally:
