@@ -50,6 +50,34 @@ def _paper_eps_star(task: str, pref: str) -> dict[str, float]:
     return out
 
 
+def _run_rows(args: argparse.Namespace, spec: envs.TaskSpec, pref: int) -> list[dict]:
+    """Run (or load from ``<out>/runs/``) every algorithm and seed; one row of ε*, ε̄, EP size
+    and wall seconds per run."""
+    os.makedirs(os.path.join(args.out, "runs"), exist_ok=True)
+    rows = []
+    for name in args.algorithms:
+        cls = ALGORITHMS[name]
+        for seed in args.seeds:
+            path = os.path.join(args.out, "runs", f"{name}_{args.task}_f{args.prefers}_seed{seed}"
+                                f"_{args.env_steps}_{args.protocol}.json")
+            if os.path.exists(path):
+                result = RunResult.load(path)
+            else:
+                config = {"n_queries": args.queries} if name in ("PBMORL", "MORAL") else None
+                budget = protocol_budget(args.env_steps, args.protocol)
+                dm = SimulatedDM(prefers_objective(pref))
+                result = cls().run(args.task, budget, seed, decision_maker=dm, config=config,
+                                   progress=False)
+                result.save(path)
+            F = result.ep_objectives
+            rows.append({"algorithm": name, "seed": seed,
+                         "eps_star": eps_star(F, pref, spec.golden[pref], spec.eps_scale),
+                         "eps_bar": eps_bar(F, pref, spec.golden[pref], spec.eps_scale),
+                         "ep_size": len(F), "wall_time_s": result.wall_time_s})
+            print(name, seed, f"eps* {rows[-1]['eps_star']:.3f}", flush=True)
+    return rows
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m reproduce.peers_check", description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -74,29 +102,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     if not 0 <= pref < spec.n_obj:
         parser.error(f"--prefers must be in 1..{spec.n_obj}")
     assert spec.golden is not None
-    os.makedirs(os.path.join(args.out, "runs"), exist_ok=True)
-    rows = []
-    for name in args.algorithms:
-        cls = ALGORITHMS[name]
-        for seed in args.seeds:
-            path = os.path.join(args.out, "runs", f"{name}_{args.task}_f{args.prefers}_seed{seed}"
-                                f"_{args.env_steps}_{args.protocol}.json")
-            if os.path.exists(path):
-                result = RunResult.load(path)
-            else:
-                config = {"n_queries": args.queries} if name in ("PBMORL", "MORAL") else None
-                budget = protocol_budget(args.env_steps, args.protocol)
-                dm = SimulatedDM(prefers_objective(pref))
-                result = cls().run(args.task, budget, seed, decision_maker=dm, config=config,
-                                   progress=False)
-                result.save(path)
-            F = result.ep_objectives
-            rows.append({"algorithm": name, "seed": seed,
-                         "eps_star": eps_star(F, pref, spec.golden[pref], spec.eps_scale),
-                         "eps_bar": eps_bar(F, pref, spec.golden[pref], spec.eps_scale),
-                         "ep_size": len(F), "wall_time_s": result.wall_time_s})
-            print(name, seed, f"eps* {rows[-1]['eps_star']:.3f}", flush=True)
-    df = pd.DataFrame(rows)
+    df = pd.DataFrame(_run_rows(args, spec, pref))
     paper = _paper_eps_star(args.task, f"f{args.prefers}")
     command = ("python -m reproduce.peers_check " + " ".join(
         sys.argv[1:] if argv is None else list(argv))).strip()
