@@ -53,8 +53,10 @@ Zen 3 core, 2026-12-24: 3.9 s against 9.4 s of training per iteration). The test
 of 20 s, so the EP and Table 1 are scored as at ``go2-4m``; the EP holds round-end (generation-end)
 policies only. Scalarised PPO evaluates every 40 iterations, as at ``go2-walk``.
 Its three-seed learning check (``python -m reproduce.go2_walk --budget go2-8m --seeds 3 --rows
-'Scalarized PPO basic reward [0.9, 0.1]'``, ``results/go2-8m/partial/``; Zen 3, 2026-12-24) does
-not back the level yet: seed 1 walks from 2.2×10^6 steps, seeds 0 and 2 stand to 8×10^6.
+'Scalarized PPO basic reward [0.9, 0.1]'``, 2026-12-24) does not back the level: on Zen 3
+(``results/go2-8m/partial/``) seed 1 walks from 2.2×10^6 steps and seeds 0 and 2 stand to 8×10^6;
+on Zen 4 (``results/go2-8m-zen4/partial/``) seeds 0 and 1 walk, from 5.65×10^6 and 3.44×10^6,
+and seed 2 stands.
 
 Everything else (seeding share, subtask counts, algorithm hyperparameters) is the algorithms'
 defaults. Evaluation steps are counted separately and not charged.
