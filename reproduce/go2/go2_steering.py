@@ -98,8 +98,10 @@ def _run_lines(label: str, seed: int, r: RunResult, part: pd.DataFrame) -> list[
         walk = "walks" if _walks(chosen["speed"], chosen["survived"]) else "does not walk"
         lines.append(f"- Chosen policy: {chosen['speed']:.3f} m/s, {chosen['torque']:.2f} N·m, "
                      f"survived {chosen['survived']:.3f}: **{walk}**.")
-    if len(part):
-        best = part.loc[part.speed.idxmax()]
+    if len(part) and part.speed.isna().all():
+        lines.append(f"- None of the {len(part)} evaluated policies reports a speed.")
+    elif len(part):
+        best = part.loc[part.speed.idxmax()]  # NaN speeds skipped
         lines.append(f"- Fastest of {len(part)} evaluated policies: {best.speed:.3f} m/s "
                      f"(survived {best.survived:.3f}) at {int(best.env_steps):,} env steps per "
                      f"policy, slot {int(best.slot)}, weight on f1 {best.w_speed:.3f}.")
