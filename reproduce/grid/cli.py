@@ -295,10 +295,10 @@ def _partial_what(only: Sequence[str] | None, seeds: Sequence[int], budget: Budg
         parts.append(f"--preferences {' '.join(preferences)}")
     if columns:
         parts.append(f"--columns {' '.join(map(shlex.quote, columns))} trained")
-    if list(seeds) == list(range(len(seeds))) and len(seeds) != budget.seeds:
-        parts.append(f"{len(seeds)} of the budget's {budget.seeds} seeds")
-    elif not all_seeds(seeds, budget.seeds):
-        parts.append(f"seeds {', '.join(map(str, seeds))} of the budget's {budget.seeds}")
+    if not all_seeds(seeds, budget.seeds):
+        parts.append(f"{len(seeds)} of the budget's {budget.seeds} seeds"
+                     if all_seeds(seeds, len(seeds))  # 0..n-1: --seeds n
+                     else f"seeds {', '.join(map(str, seeds))} of the budget's {budget.seeds}")
     return ", ".join(parts)
 
 

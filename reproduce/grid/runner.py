@@ -333,7 +333,8 @@ def _submit(s: RunSpec, store: RecordStore, ex: Any, inflight: dict, bar: GridPr
         if registry.algorithm_class(s.algorithm).checkpoints:
             write_note(store.checkpoint_path(s), s, store.root)
         live = {t: progress_path(store.checkpoint_path(t)) for t in [*inflight.values(), s]}
-        with bar.watching(live):
+        # only an in-process run blocks here; a pool's submit returns at once
+        with bar.watching(live) if type(ex) is InProcess else contextlib.nullcontext():
             inflight[ex.submit(s, store.checkpoint_path(s))] = s
     except BaseException:
         store.unlock(s)
