@@ -168,95 +168,144 @@ def _check_structure(core: MMSDCore, cfg: MMSDConfig, need_price_argument: bool)
 def _max_grid_value(core: MMSDCore, cfg: MMSDConfig, lam: float, full: bool
                     ) -> tuple[np.ndarray, float]:
     """max f2 over the storage moves Δ (T × 2) at a constant price; returns Δ and the gap."""
-    T = cfg.horizon
-    t = np.arange(1, T + 1)
-    c = np.array(cfg.ramp)
-    cap = U_STORE - L_STORE
-    _, n = _demand(core, t, np.array([lam]))
-    n = n[0]
-    N = n[:, 0] + n[:, 1] + np.maximum(n[:, 2], 0.0)
-    g_lo, g_hi = core.g_lo[t], core.g_hi[t]
-    w = 1.0 / ((g_hi - g_lo) * T)
-    beta = cfg.beta
+    qp = _StorageQP.build(core, cfg, lam, full)
+    y = np.clip(qp.solve(), qp.lb, qp.ub)
+    best, gap = y, qp.certify(y)
+    for _ in range(3):
+        if gap <= GAP_TOLERANCE * 1e-3:
+            break
+        cand = qp.polish(best)
+        cand_gap = qp.certify(cand)
+        if cand_gap >= gap:
+            break
+        best, gap = cand, cand_gap
+    T, c = cfg.horizon, qp.c
+    return np.stack([best[:T] * c[0], best[T:] * c[1]], axis=1), gap
 
-    # variables y = Δ_k / c_k, stacked (k = 1 then k = 2), each in [max(−1, −n_k/c_k), 1]
-    def f2(y: np.ndarray) -> float:
-        P = N + y[:T] * c[0] + y[T:] * c[1]
-        return float(((lam * P - beta * P * P - g_lo) * w).sum())
 
-    def grad(y: np.ndarray) -> np.ndarray:
-        P = N + y[:T] * c[0] + y[T:] * c[1]
-        g = (lam - 2.0 * beta * P) * w
-        return np.concatenate([g * c[0], g * c[1]])
+@dataclass(frozen=True)
+class _StorageQP:
+    """max f2 at a constant price as a QP in y = Δ_k / c_k, stacked (k = 1 then k = 2), each
+    y_j in [max(−1, −n_k/c_k), 1]: A_ub y ≤ b_ub keeps each store within [l_k, u_k], and with
+    ``full`` A_eq y = b_eq fills the stores as far as the ramp allows. Shapes: y (2T,)."""
 
-    lower = np.tril(np.ones((T, T)))
-    blocks_ub, rhs_ub = [], []  # A_ub y ≤ b_ub: s_k − l_k ≥ 0 and ≤ u_k − l_k
-    for k in range(2):
-        sel = np.zeros((T, 2 * T))
-        sel[:, k * T:(k + 1) * T] = c[k] * lower
-        rows = T - 1 if full else T  # with the terminal equality the last upper row is implied
-        blocks_ub += [-sel, sel[:rows]]
-        rhs_ub += [np.zeros(T), np.full(rows, cap[k])]
-    A_ub, b_ub = np.concatenate(blocks_ub), np.concatenate(rhs_ub)
-    bounds = [(max(-1.0, -n[j % T, j // T] / c[j // T]), 1.0) for j in range(2 * T)]
-    A_eq = b_eq = None
-    y0 = np.zeros(2 * T)
-    cons: list[dict[str, Any]] = [{"type": "ineq", "fun": lambda y: b_ub - A_ub @ y,
-                                   "jac": lambda y: -A_ub}]
-    if full:
-        target = np.minimum(cap, T * c)  # as full as the ramp allows
-        A_eq = np.zeros((2, 2 * T))
-        A_eq[0, :T], A_eq[1, T:] = c[0], c[1]
-        b_eq = target
-        y0 = np.concatenate([np.full(T, target[0] / (T * c[0])),
-                             np.full(T, target[1] / (T * c[1]))])
-        cons.append({"type": "eq", "fun": lambda y: A_eq @ y - b_eq, "jac": lambda y: A_eq})
-    res = minimize(lambda y: -f2(y), y0, jac=lambda y: -grad(y), bounds=bounds,
-                   constraints=cons, method="SLSQP", options={"ftol": 1e-16, "maxiter": 2000})
-    # every constraint as a row a·y ≤ b (bounds included), for the certificate and the polish
-    lb, ub = np.array([b[0] for b in bounds]), np.ones(2 * T)
-    eye = np.eye(2 * T)
-    A_all, b_all = np.concatenate([A_ub, eye, -eye]), np.concatenate([b_ub, ub, -lb])
-    M = np.concatenate([c[0] * np.eye(T), c[1] * np.eye(T)], axis=1)  # y → Δ_1 + Δ_2
-    hess = 2.0 * beta * M.T @ (w[:, None] * M)  # −∇²f2
-    g0 = M.T @ (w * (lam - 2.0 * beta * N))  # ∇f2 at y = 0
+    lam: float
+    beta: float
+    N: np.ndarray  # net load N_t(λ), (T,)
+    w: np.ndarray  # 1 / ((G_hi − G_lo) T), (T,)
+    g_lo: np.ndarray  # G_lo(t), (T,)
+    c: np.ndarray  # ramp c_k, (2,)
+    A_ub: np.ndarray
+    b_ub: np.ndarray
+    A_eq: np.ndarray | None
+    b_eq: np.ndarray | None
+    bounds: list[tuple[float, float]]
+    y0: np.ndarray
 
-    def certify(y: np.ndarray) -> float:
+    @classmethod
+    def build(cls, core: MMSDCore, cfg: MMSDConfig, lam: float, full: bool) -> _StorageQP:
+        T = cfg.horizon
+        t = np.arange(1, T + 1)
+        c = np.array(cfg.ramp)
+        cap = U_STORE - L_STORE
+        _, n = _demand(core, t, np.array([lam]))
+        n = n[0]
+        N = n[:, 0] + n[:, 1] + np.maximum(n[:, 2], 0.0)
+        g_lo, g_hi = core.g_lo[t], core.g_hi[t]
+        w = 1.0 / ((g_hi - g_lo) * T)
+        lower = np.tril(np.ones((T, T)))
+        blocks_ub, rhs_ub = [], []  # A_ub y ≤ b_ub: s_k − l_k ≥ 0 and ≤ u_k − l_k
+        for k in range(2):
+            sel = np.zeros((T, 2 * T))
+            sel[:, k * T:(k + 1) * T] = c[k] * lower
+            rows = T - 1 if full else T  # with the terminal equality the last upper row is implied
+            blocks_ub += [-sel, sel[:rows]]
+            rhs_ub += [np.zeros(T), np.full(rows, cap[k])]
+        bounds = [(max(-1.0, -n[j % T, j // T] / c[j // T]), 1.0) for j in range(2 * T)]
+        A_eq = b_eq = None
+        y0 = np.zeros(2 * T)
+        if full:
+            target = np.minimum(cap, T * c)  # as full as the ramp allows
+            A_eq = np.zeros((2, 2 * T))
+            A_eq[0, :T], A_eq[1, T:] = c[0], c[1]
+            b_eq = target
+            y0 = np.concatenate([np.full(T, target[0] / (T * c[0])),
+                                 np.full(T, target[1] / (T * c[1]))])
+        return cls(lam, cfg.beta, N, w, g_lo, c, np.concatenate(blocks_ub),
+                   np.concatenate(rhs_ub), A_eq, b_eq, bounds, y0)
+
+    @property
+    def T(self) -> int:
+        return len(self.N)
+
+    @property
+    def lb(self) -> np.ndarray:
+        return np.array([b[0] for b in self.bounds])
+
+    @property
+    def ub(self) -> np.ndarray:
+        return np.ones(2 * self.T)
+
+    def f2(self, y: np.ndarray) -> float:
+        P = self.N + y[:self.T] * self.c[0] + y[self.T:] * self.c[1]
+        return float(((self.lam * P - self.beta * P * P - self.g_lo) * self.w).sum())
+
+    def grad(self, y: np.ndarray) -> np.ndarray:
+        P = self.N + y[:self.T] * self.c[0] + y[self.T:] * self.c[1]
+        g = (self.lam - 2.0 * self.beta * P) * self.w
+        return np.concatenate([g * self.c[0], g * self.c[1]])
+
+    def solve(self) -> np.ndarray:
+        """SLSQP's maximiser (not yet certified)."""
+        A_ub, b_ub, A_eq, b_eq = self.A_ub, self.b_ub, self.A_eq, self.b_eq
+        cons: list[dict[str, Any]] = [{"type": "ineq", "fun": lambda y: b_ub - A_ub @ y,
+                                       "jac": lambda y: -A_ub}]
+        if A_eq is not None:
+            cons.append({"type": "eq", "fun": lambda y: A_eq @ y - b_eq,
+                         "jac": lambda y: A_eq})
+        res = minimize(lambda y: -self.f2(y), self.y0, jac=lambda y: -self.grad(y),
+                       bounds=self.bounds, constraints=cons, method="SLSQP",
+                       options={"ftol": 1e-16, "maxiter": 2000})
+        return res.x
+
+    def _rows(self) -> tuple[np.ndarray, np.ndarray]:
+        """Every inequality as a row a·y ≤ b (bounds included), for the certificate and polish."""
+        eye = np.eye(2 * self.T)
+        return (np.concatenate([self.A_ub, eye, -eye]),
+                np.concatenate([self.b_ub, self.ub, -self.lb]))
+
+    def certify(self, y: np.ndarray) -> float:
         """The Frank–Wolfe gap at y (inf if y is infeasible)."""
+        A_all, b_all = self._rows()
         viol = max(float((A_all @ y - b_all).max()),
-                   float(np.abs(A_eq @ y - b_eq).max()) if full else 0.0)
+                   float(np.abs(self.A_eq @ y - self.b_eq).max()) if self.A_eq is not None
+                   else 0.0)
         if viol > 1e-9:
             return np.inf
-        g = grad(y)
-        lp = linprog(-g, A_ub=A_ub, b_ub=b_ub, A_eq=A_eq, b_eq=b_eq, bounds=bounds,
-                     method="highs")
+        g = self.grad(y)
+        lp = linprog(-g, A_ub=self.A_ub, b_ub=self.b_ub, A_eq=self.A_eq, b_eq=self.b_eq,
+                     bounds=self.bounds, method="highs")
         if lp.status != 0:
             raise ValueError(f"the certificate LP failed: {lp.message}")
         return max(0.0, float(-lp.fun - g @ y))
 
-    def polish(y: np.ndarray) -> np.ndarray:
+    def polish(self, y: np.ndarray) -> np.ndarray:
         """Solve the KKT system on the constraints active at y (an exact active-set step)."""
+        T, c, w = self.T, self.c, self.w
+        M = np.concatenate([c[0] * np.eye(T), c[1] * np.eye(T)], axis=1)  # y → Δ_1 + Δ_2
+        hess = 2.0 * self.beta * M.T @ (w[:, None] * M)  # −∇²f2
+        g0 = M.T @ (w * (self.lam - 2.0 * self.beta * self.N))  # ∇f2 at y = 0
+        A_all, b_all = self._rows()
         norms = np.linalg.norm(A_all, axis=1)
         active = (b_all - A_all @ y) <= 1e-7 * norms
-        rows = [A_all[active]] + ([A_eq] if full else [])
-        rhs = [b_all[active]] + ([b_eq] if full else [])
+        full = self.A_eq is not None
+        rows = [A_all[active]] + ([self.A_eq] if full else [])
+        rhs = [b_all[active]] + ([self.b_eq] if full else [])
         A_w, b_w = np.concatenate(rows), np.concatenate(rhs)
         k = len(A_w)
         kkt = np.block([[hess, A_w.T], [A_w, np.zeros((k, k))]])
         sol = np.linalg.lstsq(kkt, np.concatenate([g0, b_w]), rcond=None)[0]
         return sol[:2 * T]
-
-    y = np.clip(res.x, lb, ub)
-    best, gap = y, certify(y)
-    for _ in range(3):
-        if gap <= GAP_TOLERANCE * 1e-3:
-            break
-        cand = polish(best)
-        cand_gap = certify(cand)
-        if cand_gap >= gap:
-            break
-        best, gap = cand, cand_gap
-    return np.stack([best[:T] * c[0], best[T:] * c[1]], axis=1), gap
 
 
 def _replay(cfg: MMSDConfig, lam: float, delta: np.ndarray

@@ -137,3 +137,33 @@ def test_golden_point_refuses_undefined_settings():
         golden_point(3)
     short = golden_points(horizon=3)  # other horizons are supported
     assert short[0].objectives[0] == pytest.approx(1.0) and short[0].actions.shape == (3, 3)
+
+
+@pytest.mark.parametrize("objective", [0, 1, 2])
+def test_polish_and_certificate_of_the_storage_qp(objective):
+    """The active-set polish lands on the QP's optimum from a point near it, and the Frank–Wolfe
+    certificate is inf off the polytope and bounds f2* − f2(y) from above at a feasible y."""
+    from envs.mmsd import MMSDCore, _config_for
+    from envs.mmsd_golden import _StorageQP
+
+    cfg = _config_for("MMSD-v1", None, {})
+    lam = cfg.lambda_band[1] if objective == 1 else cfg.lambda_band[0]
+    qp = _StorageQP.build(MMSDCore(cfg, 1), cfg, lam, objective == 2)
+    y_opt = np.clip(qp.solve(), qp.lb, qp.ub)
+    assert qp.certify(y_opt) <= 1e-10
+    # polish from the optimum nudged along the free directions keeps the active set
+    rng = np.random.default_rng(objective)
+    A_all, b_all = qp._rows()
+    slack = b_all - A_all @ y_opt
+    nudge = 1e-6 * rng.standard_normal(len(y_opt))
+    active = slack <= 1e-7 * np.linalg.norm(A_all, axis=1)
+    A_act = A_all[active] if qp.A_eq is None else np.concatenate([A_all[active], qp.A_eq])
+    nudge -= np.linalg.pinv(A_act) @ (A_act @ nudge)  # stay on the active constraints
+    y_pol = qp.polish(y_opt + nudge)
+    assert qp.certify(y_pol) <= 1e-10
+    assert qp.f2(y_pol) == pytest.approx(qp.f2(y_opt), abs=1e-12)
+    # a feasible interior-ish point: its gap is at least the f2 it lacks
+    y_mid = 0.5 * (y_opt + np.clip(qp.y0, qp.lb, qp.ub))
+    if qp.certify(y_mid) < np.inf:
+        assert qp.certify(y_mid) >= qp.f2(y_opt) - qp.f2(y_mid) - 1e-12
+    assert qp.certify(y_opt + 10.0) == np.inf

@@ -141,6 +141,19 @@ class PreferenceGP:
         K = self._kernel(self._Xs, self._Xs) + self.jitter * np.eye(self._n)
         self._K = K
         chol = cho_factor(K, lower=True)
+        u = self._newton_map(K)
+        _, g, h = self._terms(u)
+        _, W = self._grad_hess(g, h)
+        self._u, self._alpha, self._W = u, cho_solve(chol, u), W
+        # predictive covariance factor: (I + ΛK)⁻¹ Λ, never inverting Λ
+        self._M = lu_solve(lu_factor(np.eye(self._n) + W @ K), W)
+        self._fitted = True
+        return self
+
+    def _newton_map(self, K: np.ndarray) -> np.ndarray:
+        """The MAP utilities u (n,) under the prior covariance K (n, n): damped Newton steps on
+        ψ(u) = −log p(comparisons | u) + ½ uᵀK⁻¹u (Rasmussen & Williams 2006, Alg. 3.1, with a
+        halving line search); sets ``n_iter_``."""
         u = np.zeros(self._n)
         a = np.zeros(self._n)  # a = K⁻¹ u
 
@@ -167,13 +180,7 @@ class PreferenceGP:
             self.n_iter_ = it
             if change < self.tol:
                 break
-        _, g, h = self._terms(u)
-        _, W = self._grad_hess(g, h)
-        self._u, self._alpha, self._W = u, cho_solve(chol, u), W
-        # predictive covariance factor: (I + ΛK)⁻¹ Λ, never inverting Λ
-        self._M = lu_solve(lu_factor(eye + W @ K), W)
-        self._fitted = True
-        return self
+        return u
 
     def log_evidence(self) -> float:
         """Laplace approximation of log p(D) at the fitted hyperparameters (Rasmussen & Williams
