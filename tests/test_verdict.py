@@ -145,3 +145,41 @@ def test_paper_row_block_compares_each_column_and_ranks_pbmorl(tmp_path):
     _row_csv(os.path.join(results, "paper-hopper", "table7.csv"),
              [("PBMORL", 4.0, 3, 4.587), ("RA", 4.9, 3, 4.903)])
     assert verdict.paper_row_block(results)[-1] == "- PBMORL ranks 1 of the 4 columns: the paper's."
+
+
+def _partial_grid(results, done, total, signs):
+    part = results / "small" / "partial"
+    part.mkdir(parents=True, exist_ok=True)
+    pd.DataFrame([{"table": "table6", "budget": "small", "protocol": "paper", "seeds": "0-2",
+                   "selection": "3 of the budget's 5 seeds", "runs_done": done,
+                   "runs_total": total}]).to_csv(part / "table6_progress.csv", index=False)
+    pd.DataFrame(signs).to_csv(part / "table6_signs.csv", index=False)
+
+
+def test_an_unfinished_partial_grid_shows_its_sign_counts_as_interim_only(tmp_path):
+    results = tmp_path / "results"
+    one = dict(_sign("MO-Ant-v2", "MOMPO", "win", "win", None), seeds_peer=1, seeds_reference=3)
+    _partial_grid(results, 12, 270, [one, dict(_sign("MMSD-v1", "MOMPO", "loss", "win", 0.2),
+                                               seeds_reference=2, seeds_peer=3)])
+    lines = verdict.replication_block(str(results))
+    at = next(i for i, ln in enumerate(lines) if ln.startswith("- Progress"))
+    assert lines[at + 1] == ("  - So far, not yet a verdict: the 2 (row, peer) pairs with "
+                             "finished runs on both sides (1–3 seed(s) a side):")
+    assert lines[at + 2].startswith("    - vs MOMPO, ε*: PBMORL wins 1, loses 1, level 0 of 2")
+    assert not any(ln.startswith("**[Table 6]") for ln in lines)
+
+
+def test_a_finished_partial_grid_gets_its_verdict_labelled_with_its_seeds(tmp_path):
+    results = tmp_path / "results"
+    signs = [dict(_sign("MO-Ant-v2", "MOMPO", "win", "win", 0.1), seeds_reference=3,
+                  seeds_peer=3), dict(_sign("MO-Ant-v2", "MORAL", "level", "win", 1.0),
+                                      seeds_reference=3, seeds_peer=3)]
+    _partial_grid(results, 270, 270, signs)
+    text = "\n".join(verdict.replication_block(str(results)))
+    assert ("**[Table 6](results/small/partial/table6.md), `small` budget, protocol paper"
+            in text)
+    assert "(seeds 0-2 of every cell, 3 of the budget's 5 seeds: all 270 runs;" in text
+    assert "vs MORAL, ε*: PBMORL wins 0, loses 0, level 1 of 1 rows" in text
+    assert "Progress" not in text and "So far" not in text
+    # the budget's 5 seeds are still to run: table6 stays among the commands not run
+    assert "`python -m reproduce.table6 --budget small`" in text

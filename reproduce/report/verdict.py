@@ -11,6 +11,9 @@ README). Blocks:
 - ``replication``: PBMORL against each peer in Tables 6 and 7 at the ``small`` budget, under each
   protocol (``results/small{,-equal-compute}/table{6,7}_signs.csv``, from
   :func:`reproduce.report.tables.sign_checks`): rows won, lost and level, ours beside the paper's;
+  a grid run for fewer seeds than the budget's (its ``partial/``) gets the same lines, labelled
+  with its seeds, once every run of those seeds has finished, and before that its progress line
+  with the counts so far as sub-items marked as not yet a verdict;
 - ``go2``: Table 1's claims at the Go2 budget (``results/go2-4m/table1_claims.csv``, or the
   partial table's while the grid is unfinished), from :func:`reproduce.go2.go2_tables.claim_table`;
 - ``paper_row``: the MO-Hopper-v2 f2 row at the paper's budget (issue 31,
@@ -54,7 +57,12 @@ def replication_block(results: str) -> list[str]:
             if not os.path.exists(path):
                 flag = "" if protocol == "paper" else f" --protocol {protocol}"
                 missing.append(f"`python -m reproduce.{table} --budget {budget.name}{flag}`")
+                complete = _complete_partial(results, folder, table, protocol)
+                if complete:
+                    lines += complete
+                    continue
                 progress += _progress_line(results, folder, table, protocol)
+                progress += _interim_lines(results, folder, table)
                 continue
             signs = pd.read_csv(path)
             seeds = int(signs[["seeds_reference", "seeds_peer"]].min().min()) if len(
@@ -72,6 +80,40 @@ def replication_block(results: str) -> list[str]:
         if progress:
             lines += ["", *progress]
     return lines[:-1] if lines and lines[-1] == "" else lines
+
+
+def _partial_files(results: str, folder: str, table: str
+                   ) -> tuple[pd.Series | None, pd.DataFrame | None]:
+    """A table's partial grid: its progress row and its ``_signs`` rows (None where absent)."""
+    part = os.path.join(results, folder, "partial")
+    prog, signs = (os.path.join(part, f"{table}{end}.csv") for end in ("_progress", "_signs"))
+    p = pd.read_csv(prog, keep_default_na=False).iloc[0] if os.path.exists(prog) else None
+    return p, (pd.read_csv(signs) if os.path.exists(signs) else None)
+
+
+def _complete_partial(results: str, folder: str, table: str, protocol: str) -> list[str]:
+    """The verdict of a partial grid whose every run of its seeds has finished (issue 32: the
+    3-seed verdict before the budget's 5 seeds), labelled with those seeds; none otherwise."""
+    p, signs = _partial_files(results, folder, table)
+    if p is None or signs is None or int(p.runs_done) < int(p.runs_total):
+        return []
+    rel = os.path.relpath(os.path.join(results, folder, "partial", f"{table}.md"),
+                          os.path.dirname(results) or ".")
+    return [f"**[Table {table[5:]}]({rel}), `{p.budget}` budget, {protocol_summary(protocol)}** "
+            f"(seeds {p.seeds} of every cell, {p.selection}: all {int(p.runs_total)} runs; "
+            "level: equal at the printed precision):", "", *sign_summary(signs), ""]
+
+
+def _interim_lines(results: str, folder: str, table: str) -> list[str]:
+    """While a partial grid runs: its sign counts over the rows where both columns have a
+    finished run so far, as sub-items marked as not yet a verdict; none without rows."""
+    p, signs = _partial_files(results, folder, table)
+    if p is None or signs is None or not len(signs):
+        return []
+    seeds = sorted({int(n) for n in signs[["seeds_reference", "seeds_peer"]].to_numpy().ravel()})
+    head = (f"  - So far, not yet a verdict: the {len(signs)} (row, peer) pairs with finished runs "
+            f"on both sides ({'–'.join(map(str, (seeds[0], seeds[-1])))} seed(s) a side):")
+    return [head, *("    " + line for line in sign_summary(signs))]
 
 
 def _progress_line(results: str, folder: str, table: str, protocol: str) -> list[str]:
