@@ -19,8 +19,16 @@ def _run(weight: tuple[float, float], evals: list[tuple[int, float, float]]) -> 
     points = [EvaluatedPoint((20 + 20 * v, 90.0), weight, steps, i, 0,
                              {"speed": v, "torque": 12.0 + v, "survived": alive})
               for i, (steps, v, alive) in enumerate(evals)]
-    return RunResult("Scalarized-PPO", "Go2-v0", 0, Budget(1000), {}, np.zeros((1, 2)),
-                     np.zeros((1, 2)), points)
+    return RunResult("Scalarized-PPO", "Go2-v0", 0, Budget(1000), {"moppo": MOPPO},
+                     np.zeros((1, 2)), np.zeros((1, 2)), points,
+                     train_env_steps=max((e[0] for e in evals), default=0))
+
+
+MOPPO = {"num_envs": 256, "num_steps": 24}  # 6,144 env steps an iteration
+
+
+def _reached(runs: dict[str, RunResult]) -> dict[str, bool]:
+    return {label: go2_walk.trained_to_limit(r) for label, r in runs.items()}
 
 
 def test_curve_has_one_row_per_evaluation_in_order():
@@ -68,13 +76,24 @@ def test_the_walk_budget_refuses_tasks_it_has_no_steps_for():
 
 def test_summary_says_holds_not_tested_or_does_not_hold():
     def verdict(evals):
-        curve = go2_walk.curve_frame({FAST: _run((0.9, 0.1), evals)})
-        return go2_walk._summary(curve, "cmd", "budget line")
+        runs = {FAST: _run((0.9, 0.1), evals)}
+        return go2_walk._summary(go2_walk.curve_frame(runs), "cmd", "budget line",
+                                 _reached(runs))
 
     assert "**holds**" in verdict([(100, 1.1, 1.0)])
     assert "**not tested**" in verdict([(100, 0.1, 1.0)])
     assert "**does not hold**" in verdict([(go2_walk.STEP_LIMIT, 0.1, 1.0)])
     assert "**does not hold**" in verdict([(go2_walk.STEP_LIMIT + 10, 1.5, 1.0)])
+    # the last whole iteration under the limit (3,255 × 6,144 = 19,998,720) reaches it; one
+    # iteration fewer does not
+    assert "**does not hold**" in verdict([(3255 * 6144, 0.1, 1.0)])
+    assert "**not tested**" in verdict([(3254 * 6144, 0.1, 1.0)])
+
+
+def test_trained_to_limit_counts_whole_iterations():
+    assert go2_walk.trained_to_limit(_run((0.9, 0.1), [(19_998_720, 0.0, 1.0)]))
+    assert not go2_walk.trained_to_limit(_run((0.9, 0.1), [(19_998_720 - 6144, 0.0, 1.0)]))
+    assert not go2_walk.trained_to_limit(_run((0.9, 0.1), [(7_999_488, 0.0, 1.0)]))
 
 
 def test_the_table_budget_is_the_walk_setup_past_the_committed_curves_first_walk():
@@ -98,7 +117,7 @@ def test_several_seeds_hold_only_when_every_seed_walks_and_name_the_latest_onset
         runs = {f"{FAST} seed {s}": _run((0.9, 0.1), evals) for s, evals in enumerate(seeds)}
         curve = go2_walk.curve_frame(runs)
         assert go2_walk.speed_leaning_runs(curve) == list(runs)
-        return go2_walk._summary(curve, "cmd", "budget line")
+        return go2_walk._summary(curve, "cmd", "budget line", _reached(runs))
 
     late = go2_walk.STEP_LIMIT // 2
     text = summary([(100, 1.1, 1.0)], [(100, 0.2, 1.0), (late, 1.3, 1.0)])

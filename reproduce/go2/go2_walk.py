@@ -37,7 +37,7 @@ from reproduce.go2.go2_tables import run_go2  # noqa: E402
 from reproduce.report.figures import save_as  # noqa: E402
 
 __all__ = ["ROWS", "SPEED_TARGET", "STEP_LIMIT", "curve_frame", "first_walking", "main",
-           "speed_leaning_runs"]
+           "speed_leaning_runs", "trained_to_limit"]
 
 ROWS = ("Scalarized PPO basic reward [0.9, 0.1]", "Scalarized PPO basic reward [0.1, 0.9]")
 SPEED_TARGET = WALK_SPEED  # m/s, average over the test episodes (issue 23)
@@ -120,7 +120,18 @@ def _figure(curve: pd.DataFrame, title: str) -> plt.Figure:
     return fig
 
 
-def _summary(curve: pd.DataFrame, command: str, budget_line: str) -> str:
+def trained_to_limit(result: RunResult) -> bool:
+    """Whether a run trained up to :data:`STEP_LIMIT`: no further whole iteration (its copies ×
+    rollout steps) fits under it, so a budget of 2×10^7 (19,998,720 steps in iterations of
+    6,144) counts, while one of 8×10^6 does not."""
+    moppo = result.config.get("moppo", {})
+    per_iteration = int(moppo.get("num_envs", 1)) * int(moppo.get("num_steps", 1))
+    return int(result.train_env_steps) + per_iteration > STEP_LIMIT
+
+
+def _summary(curve: pd.DataFrame, command: str, budget_line: str,
+             reached: dict[str, bool]) -> str:
+    """The check's text; ``reached`` says per run label whether it trained to the limit."""
     walking = first_walking(curve)
     lines = ["# Go2 learning-curve check", "", f"Command: `{command}`", "", budget_line, ""]
     for label, part in curve.groupby("row", sort=False):
@@ -132,12 +143,12 @@ def _summary(curve: pd.DataFrame, command: str, budget_line: str) -> str:
                      f"{int(best.env_steps):,} steps (survived {best.survived:.3f}).")
     fast = speed_leaning_runs(curve)
     if len(fast) > 1:
-        lines += ["", _several_seeds(curve, fast), ""]
+        lines += ["", _several_seeds(curve, fast, reached), ""]
         return "\n".join(lines)
     trained = int(curve.env_steps.max())
     if walking is not None and walking <= STEP_LIMIT:
         verdict = "**holds**"
-    elif trained < STEP_LIMIT:
+    elif not all(reached.get(label, False) for label in fast):
         verdict = f"**not tested** (the runs trained {trained:,} env steps, fewer than the limit)"
     else:
         verdict = "**does not hold**"
@@ -148,17 +159,18 @@ def _summary(curve: pd.DataFrame, command: str, budget_line: str) -> str:
     return "\n".join(lines)
 
 
-def _several_seeds(curve: pd.DataFrame, fast: list[str]) -> str:
+def _several_seeds(curve: pd.DataFrame, fast: list[str], reached: dict[str, bool]) -> str:
     """The check over several seeds of the speed-leaning row: it holds when every seed walks
     within the limit; the latest first walk is what a budget level must lie above."""
     onsets = {label: first_walking(curve, label) for label in fast}
     walked = [v for v in onsets.values() if v is not None and v <= STEP_LIMIT]
-    # the fewest steps a seed that did not walk in time trained
-    trained = min((int(curve[curve.row == label].env_steps.max()) for label, v in onsets.items()
-                   if v is None or v > STEP_LIMIT), default=STEP_LIMIT)
+    # the seeds that did not walk in time, and the fewest steps one of them trained
+    late = [label for label, v in onsets.items() if v is None or v > STEP_LIMIT]
+    trained = min((int(curve[curve.row == label].env_steps.max()) for label in late),
+                  default=STEP_LIMIT)
     if len(walked) == len(fast):
         verdict = "**holds** for every seed"
-    elif trained < STEP_LIMIT:
+    elif not all(reached.get(label, False) for label in late):
         verdict = (f"**not tested** for every seed (the runs trained {trained:,} env steps, "
                    f"fewer than the limit; {len(walked)} of {len(fast)} seeds walked)")
     else:
@@ -195,7 +207,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     fig.text(0.01, 0.005, f"{ctx.command}  |  budget {budget.name}, protocol {budget.protocol}, "
              f"B = {budget.steps('Go2-v0'):,} env steps per policy", fontsize=5, color="gray")
     save_as(fig, base)
-    text = _summary(curve, ctx.command, budget.summary())
+    text = _summary(curve, ctx.command, budget.summary(),
+                    {label: trained_to_limit(r) for label, r in done.items()})
     with open(f"{base}.md", "w") as fh:
         fh.write(text)
     print(text, flush=True)
