@@ -157,3 +157,21 @@ def test_cli_refuses_unreadable_records_and_bad_sets(tmp_path, capsys):
     with pytest.raises(SystemExit):
         curves.main([str(good), "--metric", "eps_star"])
     assert "pass --preference" in capsys.readouterr().err
+
+
+def test_per_policy_axis_divides_each_run_by_its_k():
+    """On the per-policy axis a population of K = 6 (PBMORL on a 2-objective task: Das–Dennis
+    with 5 divisions) ends where a one-network peer with the same per-policy budget does."""
+    pb = _result("PBMORL", 0, [(600, (1, 0)), (6000, (5, 0))])
+    peer = _result("MOMPO", 0, [(100, (2, 0)), (1000, (3, 0))])
+    run_axis = algorithm_curves([pb, peer], "objective", 0)
+    assert run_axis["PBMORL"].steps.tolist() == [600, 6000]
+    per = algorithm_curves([pb, peer], "objective", 0, x="policy")
+    assert per["PBMORL"].steps.tolist() == [100.0, 1000.0]
+    assert per["MOMPO"].steps.tolist() == [100, 1000]
+    assert per["PBMORL"].values.tolist() == [[1.0, 5.0]]
+    fig = curves_figure([pb, peer], "objective", x="policy")
+    assert "per policy" in fig.axes[0].get_xlabel()
+    plt.close(fig)
+    with pytest.raises(ValueError, match="unknown x axis"):
+        algorithm_curves([pb], "objective", 0, x="slot")

@@ -247,3 +247,53 @@ def test_runs_left_are_listed_longest_first_grouped_by_estimate(tmp_path):
     assert len(lines) == 3
     done = [PlannedRun(r.label, r.spec, r.probe, done=True) for r in runs]
     assert plan_text.per_run_lines(done, low, high) == ["no run left to train"]
+
+
+ZEN4 = ("AuthenticAMD", "25", "17")
+
+
+def _record(tmp_path, spec, wall, cpu=ZEN4, status="ok"):
+    import json
+    import os
+
+    path = spec.record_path(str(tmp_path))
+    os.makedirs(os.path.dirname(path), exist_ok=True)
+    machine = {"vendor_id": cpu[0], "cpu family": cpu[1], "model": cpu[2]}
+    with open(path, "w") as fh:
+        json.dump({"status": status, "wall_time_s": wall, "extra": {"machine": machine}}, fh)
+
+
+def test_other_seeds_records_on_this_cpu_set_the_estimate(tmp_path):
+    """A pending run whose other seeds finished on this CPU is estimated from their wall times
+    (shortest – longest); records of another CPU, unfinished ones and the run's own seed do
+    not count, and a run without such siblings keeps the speed-check estimate."""
+    import dataclasses
+
+    runs, check = _swimmer_mompo(tmp_path)
+    f1 = sorted((r for r in runs if r.spec.preference == "f1"), key=lambda r: r.spec.seed)
+    _record(tmp_path, f1[0].spec, 1200.0)
+    _record(tmp_path, f1[1].spec, 1500.0)
+    _record(tmp_path, f1[2].spec, 100.0, cpu=("AuthenticAMD", "25", "1"))  # Zen 3: ignored
+    _record(tmp_path, f1[3].spec, 50.0, status="interrupted")  # ignored
+    runs = plan_runs([(r.label, r.spec, r.probe) for r in runs], str(tmp_path))
+    history = plan_mod.record_history(runs, str(tmp_path), cpu=ZEN4)
+    pending = [r for r in runs if not r.done]
+    f1_left = [r for r in pending if r.spec.preference == "f1"]
+    assert {history[r.spec] for r in f1_left} == {(1200.0, 1500.0)}
+    assert not any(r.spec.preference == "f2" for r in pending if r.spec in history)
+    check.history = history
+    seed4 = next(r for r in f1_left if r.spec.seed == 4)
+    assert plan_mod.estimate_s(seed4, check, runs) == 1200.0
+    assert plan_mod.estimate_s(seed4, check, runs, full_eval=True) == 1500.0
+    f2 = next(r for r in pending if r.spec.preference == "f2")
+    before = plan_mod.estimate_s(f2, dataclasses.replace(check, history={}), runs)
+    assert plan_mod.estimate_s(f2, check, runs) == before > 0
+    # a whole-machine check does not take one-core wall times
+    whole = dataclasses.replace(check, whole_machine=True)
+    assert plan_mod.estimate_s(seed4, whole, runs) != 1200.0
+    assert plan_mod.record_history(runs, str(tmp_path), cpu=("", "", "")) == {}
+    lines = plan_text.per_run_lines(runs, [plan_mod.estimate_s(r, check, runs) for r in runs],
+                                    [plan_mod.estimate_s(r, check, runs, True) for r in runs],
+                                    history=history)
+    assert any(ln.endswith("0:20:00 – 0:25:00 each (measured: the wall times of 2 other "
+                           "seeds' records on this CPU)") for ln in lines)

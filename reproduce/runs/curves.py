@@ -1,7 +1,7 @@
 """Learning curves of stored run records against training env steps:
 
     python -m reproduce.curves RUN.json [...] [--metric objective|eps_star] [--objective i]
-        [--preference fi] [--band minmax|std] [--out FILE.png]
+        [--preference fi] [--band minmax|std] [--x run|policy] [--out FILE.png]
 
 Per algorithm, the mean over its seeds of a best-so-far value over every policy evaluated so far
 (``RunResult.points``, all slots): the largest f_i (``objective``, raw units; i 1-based, default
@@ -11,6 +11,12 @@ MMSD). Band: the seeds' min–max (default) or mean ± sample std (ddof 1). Each
 right-continuous step function from its first to its last evaluation; seeds are aligned on the
 union of their env-step counts and the line is drawn where every seed is defined (no
 extrapolation). One task per figure. Writes FILE.png and FILE.pdf.
+
+x: the run's training env steps (``run``, default), or env steps per policy (``policy``): the
+run's steps divided by K, the policies it trains in parallel
+(:func:`reproduce.grid.registry.parallel_policies`), the axis on which the paper's protocol
+charges every column the same budget B (a K = 6 population and a one-network peer both end at
+B; on the run's axis the population runs K times as far).
 """
 
 from __future__ import annotations
@@ -34,10 +40,13 @@ from reproduce.report.figures import load_records, save_as
 from reproduce.report.tables import golden_for
 
 __all__ = ["Curve", "best_so_far", "align", "algorithm_curves", "resolve_preference",
-           "curves_figure", "main", "METRICS", "BANDS"]
+           "curves_figure", "main", "METRICS", "BANDS", "AXES"]
 
 METRICS = ("objective", "eps_star")
 BANDS = ("minmax", "std")
+AXES = ("run", "policy")  # x: the run's training env steps, or per policy (÷ K)
+_XLABEL = {"run": "training env steps of the run",
+           "policy": "training env steps per policy (the run's ÷ K policies in parallel)"}
 _PREF = re.compile(r"^(f|fz)([1-9])$")
 
 
@@ -64,11 +73,12 @@ class Curve:
 
 
 def best_so_far(result: RunResult, metric: str, objective: int,
-                golden: float | Sequence[float] | None = None, scale: float = 1.0
-                ) -> tuple[np.ndarray, np.ndarray]:
+                golden: float | Sequence[float] | None = None, scale: float = 1.0,
+                per: int = 1) -> tuple[np.ndarray, np.ndarray]:
     """(steps (n,), values (n,)) over the run's n distinct env-step counts: the largest f_objective
     (0-based) among the points evaluated at or before each, or ε* = min distance to ``golden``
-    divided by ``scale`` (:func:`pbmorl.core.metrics.epsilon`)."""
+    divided by ``scale`` (:func:`pbmorl.core.metrics.epsilon`); steps divided by ``per`` (float
+    steps then: env steps per policy)."""
     if not result.points:
         raise ValueError(f"{result.algorithm} seed {result.seed} ({result.task_id}) has no "
                          "evaluated points")
@@ -80,7 +90,7 @@ def best_so_far(result: RunResult, metric: str, objective: int,
     else:
         running = np.minimum.accumulate(epsilon(F, objective, golden, scale))
     grid, counts = np.unique(steps, return_counts=True)
-    return grid, running[np.cumsum(counts) - 1]
+    return (grid if per == 1 else grid / per), running[np.cumsum(counts) - 1]
 
 
 def align(curves: Sequence[tuple[np.ndarray, np.ndarray]]) -> tuple[np.ndarray, np.ndarray]:
@@ -151,11 +161,13 @@ def _setup(results: Sequence[RunResult], metric: str, objective: int | None,
 
 
 def algorithm_curves(results: Sequence[RunResult], metric: str = "objective",
-                     objective: int | None = None, preference: str | None = None
-                     ) -> dict[str, Curve]:
+                     objective: int | None = None, preference: str | None = None,
+                     x: str = "run") -> dict[str, Curve]:
     """One :class:`Curve` per algorithm (first-appearance order) of records of one task.
     ``objective`` is 0-based (metric ``objective`` only; default the preference's); ``preference``
-    as :func:`resolve_preference` reads it."""
+    as :func:`resolve_preference` reads it; ``x`` one of :data:`AXES` (module docstring)."""
+    if x not in AXES:
+        raise ValueError(f"unknown x axis {x!r}; choose from {', '.join(AXES)}")
     spec, _, i = _setup(results, metric, objective, preference)
     per_alg: dict[str, list[RunResult]] = {}
     for r in results:
@@ -167,7 +179,8 @@ def algorithm_curves(results: Sequence[RunResult], metric: str = "objective",
             raise ValueError(f"{alg}: seed {max(seeds, key=seeds.count)} appears twice (records "
                              "of different configurations mixed?)")
         raw = [best_so_far(r, metric, i, golden_for(spec.task_id, i, r) if metric == "eps_star"
-                           else None, spec.eps_scale) for r in runs]
+                           else None, spec.eps_scale, _per(r) if x == "policy" else 1)
+               for r in runs]
         grid, values = align(raw)
         keep = np.isfinite(values).all(axis=0)
         if not keep.any():
@@ -176,13 +189,20 @@ def algorithm_curves(results: Sequence[RunResult], metric: str = "objective",
     return out
 
 
+def _per(result: RunResult) -> int:
+    """K, the policies the run trained in parallel (its algorithm's, for its task and config)."""
+    from reproduce.grid import registry
+
+    return registry.parallel_policies(result.algorithm, result.task_id, result.config)
+
+
 def curves_figure(results: Sequence[RunResult], metric: str = "objective",
                   objective: int | None = None, preference: str | None = None,
-                  band: str = "minmax", command: str = "") -> plt.Figure:
+                  band: str = "minmax", command: str = "", x: str = "run") -> plt.Figure:
     """The learning-curve figure (see the module docstring); ``objective`` 0-based."""
     if band not in BANDS:
         raise ValueError(f"unknown band {band!r}; choose from {', '.join(BANDS)}")
-    curves = algorithm_curves(results, metric, objective, preference)
+    curves = algorithm_curves(results, metric, objective, preference, x)
     spec, pref, i = _setup(results, metric, objective, preference)
     fig, ax = plt.subplots(figsize=(5.0, 3.4))
     names = []
@@ -199,7 +219,7 @@ def curves_figure(results: Sequence[RunResult], metric: str = "objective",
     ylabel = (f"best f{i + 1} {spec.objective_names[i]} {objective_units(spec.task_id)[i]}"
               if metric == "objective" else "ε* (thousands)" if spec.eps_scale == 1000
               else "ε* (distance to the golden point, return units)")
-    ax.set_xlabel("training env steps of the run", fontsize=7)
+    ax.set_xlabel(_XLABEL[x], fontsize=7)
     ax.set_ylabel(ylabel, fontsize=7)
     kind = ("no preference" if pref is None else
             f"fuzzy, 0.7 on f{pref[-1]}" if pref.startswith("fz") else f"DM prefers f{pref[-1]}")
@@ -224,6 +244,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--objective", type=int, help="i of f_i, 1-based (--metric objective)")
     parser.add_argument("--preference", help="f1, f2, ... (ε* of a-posteriori runs needs it)")
     parser.add_argument("--band", choices=BANDS, default="minmax")
+    parser.add_argument("--x", choices=AXES, default="run",
+                        help="the run's training env steps, or per policy (÷ K)")
     parser.add_argument("--out", default="curves.png", help="output file (.png; a .pdf too)")
     args = parser.parse_args(argv)
     results = load_records(parser, args.runs)
@@ -231,7 +253,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     command = " ".join(["python", "-m", "reproduce.curves", *map(shlex.quote, words)])
     objective = None if args.objective is None else args.objective - 1
     try:
-        fig = curves_figure(results, args.metric, objective, args.preference, args.band, command)
+        fig = curves_figure(results, args.metric, objective, args.preference, args.band, command,
+                            args.x)
     except ValueError as err:
         parser.error(str(err))
     save_as(fig, args.out)
