@@ -13,7 +13,7 @@ import envs
 from pbmorl.core.weights import das_dennis
 from reproduce import table6, table7
 from reproduce.grid import plan as plan_mod
-from reproduce.grid import plan_text
+from reproduce.grid import plan_history, plan_text
 from reproduce.grid.budgets import get_budget
 from reproduce.grid.plan import (
     PlannedRun,
@@ -276,7 +276,7 @@ def test_other_seeds_records_on_this_cpu_set_the_estimate(tmp_path):
     _record(tmp_path, f1[2].spec, 100.0, cpu=("AuthenticAMD", "25", "1"))  # Zen 3: ignored
     _record(tmp_path, f1[3].spec, 50.0, status="interrupted")  # ignored
     runs = plan_runs([(r.label, r.spec, r.probe) for r in runs], str(tmp_path))
-    history = plan_mod.record_history(runs, str(tmp_path), cpu=ZEN4)
+    history = plan_history.record_history(runs, str(tmp_path), cpu=ZEN4)
     pending = [r for r in runs if not r.done]
     f1_left = [r for r in pending if r.spec.preference == "f1"]
     assert {history[r.spec] for r in f1_left} == {(1200.0, 1500.0)}
@@ -291,9 +291,50 @@ def test_other_seeds_records_on_this_cpu_set_the_estimate(tmp_path):
     # a whole-machine check does not take one-core wall times
     whole = dataclasses.replace(check, whole_machine=True)
     assert plan_mod.estimate_s(seed4, whole, runs) != 1200.0
-    assert plan_mod.record_history(runs, str(tmp_path), cpu=("", "", "")) == {}
+    assert plan_history.record_history(runs, str(tmp_path), cpu=("", "", "")) == {}
     lines = plan_text.per_run_lines(runs, [plan_mod.estimate_s(r, check, runs) for r in runs],
                                     [plan_mod.estimate_s(r, check, runs, True) for r in runs],
-                                    history=history)
+                                    notes={r.spec: plan_history.estimate_note(r, check, runs)
+                                           for r in runs})
     assert any(ln.endswith("0:20:00 – 0:25:00 each (measured: the wall times of 2 other "
                            "seeds' records on this CPU)") for ln in lines)
+
+
+def test_other_columns_finished_runs_calibrate_the_speed_check(tmp_path):
+    """A run without siblings of its own is the speed check's estimate times the median of
+    measured ÷ estimated over the plan's finished runs of its task and budget on this CPU."""
+    import dataclasses
+
+    budget = get_budget("small")
+    items = [i for i in _items(table6.EXPERIMENT, budget)
+             if i[1].algorithm in ("MOMPO", "MORAL") and i[1].task_id == "MO-Swimmer-v2"
+             and i[1].preference == "f1" and i[1].seed < 2]
+    runs = plan_runs(items, str(tmp_path))
+    check = SpeedCheck()
+    for r in runs + [PlannedRun(r.label, r.probe, r.probe) for r in runs]:
+        key = plan_mod.speed_key(r.spec, runs)
+        check.speeds[key] = _speed(r.spec.task_id, key[2], 1000.0, 500.0, 1.0, 1.0)
+    for r in runs:  # factor 1 and MOPPO's evaluation share: the estimate is MOPPO's own time
+        check.probes[(r.spec.algorithm, "mujoco")] = Probe(r.probe, 1.0 / 1000 + 1.0 / 500, 1, 1)
+    mompo = sorted((r for r in runs if r.spec.algorithm == "MOMPO"), key=lambda r: r.spec.seed)
+    moral = [r for r in runs if r.spec.algorithm == "MORAL"]
+    raw = plan_mod.estimate_s(moral[0], check, runs)
+    train = moral[0].spec.total_env_steps
+    assert raw == pytest.approx(train / 1000 + train / 500)
+    # MOMPO seed 0 finished on this CPU in 0.5 × its estimate; seed 1 is pending
+    done = [dataclasses.replace(r, done=True) if r is mompo[0] else r for r in runs]
+    check.measured = {mompo[0].spec: 0.5 * plan_mod.estimate_s(mompo[0], check, runs)}
+    assert plan_history.calibration(moral[0].spec, check, done) == (pytest.approx(0.5), 1)
+    assert plan_mod.estimate_s(moral[0], check, done) == pytest.approx(0.5 * raw)
+    assert "×0.50, as 1 finished run of this task and budget" in plan_history.estimate_note(
+        moral[0], check, done)
+    # its own siblings win over the calibration
+    check.history = {mompo[1].spec: (100.0,)}
+    assert plan_mod.estimate_s(mompo[1], check, done) == 100.0
+    assert "1 other seed's record" in plan_history.estimate_note(mompo[1], check, done)
+    # another task's finished runs do not calibrate, nor does a whole-machine check
+    other = {dataclasses.replace(mompo[0].spec, task_id="MO-Ant-v2"): 1.0}
+    assert plan_history.calibration(moral[0].spec, dataclasses.replace(check, measured=other),
+                                done) is None
+    assert plan_history.calibration(moral[0].spec, dataclasses.replace(check, whole_machine=True),
+                                done) is None

@@ -26,9 +26,9 @@ from reproduce.grid.budgets import BUDGETS, PROTOCOLS, BudgetLevel, get_budget
 from reproduce.grid.experiments import Experiment
 from reproduce.grid.plan import (
     PlannedRun,
+    attach_records,
     estimate_s,
     plan_runs,
-    record_history,
     speed_check,
 )
 from reproduce.grid.plan_text import brief, format_plan
@@ -270,7 +270,7 @@ def show_plan(name: str, planned: Sequence[PlannedRun], args: argparse.Namespace
         print(brief(name, planned), flush=True)
         return False
     check = speed_check(planned, whole_machine=args.whole_machine)
-    check.history = record_history(planned, args.runs)
+    attach_records(check, planned, args.runs)
     workers = 1 if args.whole_machine else args.workers or default_threads()
     print(format_plan(name, planned, check, workers, args.cores), flush=True)
     return True
@@ -284,7 +284,7 @@ def within_admission(planned: Sequence[PlannedRun], args: argparse.Namespace
     if getattr(args, "within", None) is None:
         return None
     check = speed_check(planned, whole_machine=getattr(args, "whole_machine", False))
-    check.history = record_history(planned, args.runs)
+    attach_records(check, planned, args.runs)
     estimate = {r.spec: estimate_s(r, check, planned, full_eval=True) for r in planned}
     deadline = time.time() + args.within * 3600.0
     pending = [r for r in planned if not r.done]

@@ -29,18 +29,9 @@ that terminate (the Go2, Hopper, Walker2d, Ant, Humanoid), so the plan gives two
 evaluation episodes as short as in the check (``low``), and every test episode running to the
 horizon (``high``, what policies that learned to walk or stand cost; on tasks that never terminate
 early both agree).
-**Measured history first.** Where the records of a pending run's other seeds (the same spec but
-for the seed) are present and were made on this CPU (vendor, family and model, as each record's
-``extra["machine"]`` names it), the run is estimated from their wall times instead: the shortest
-(``low``) and the longest (``high``). The speed check measures MOPPO with untrained policies,
-whose episodes end early and reset often, and the probe's factor carries the smoke budget's fixed
-costs; both can put a long run far from what it takes (a paper-budget PBMORL run on MO-Hopper-v2,
-planned at 3.6–4.9 h on an idle Zen 3 core, took 1.43 h on a Zen 4 core beside another run: it
-averaged 9,342 training env steps/s where the speed check, on that core, measured MOPPO with
-K = 6 at 5,436), while a sibling's wall time was measured under the same code path at the same
-budget. It still varies with the load beside the run (records made
-two at a time on two cores run slower than one alone) and is not used for ``--whole-machine``
-plans, since a record does not say how many cores it ran on.
+**Measured history first** (:mod:`reproduce.grid.plan_history`): a pending run whose other
+seeds' records were made on this CPU is estimated from their wall times; one without is the
+speed check's estimate calibrated by the plan's finished runs of its task and budget.
 
 Runs are scheduled longest-first over the workers (one core each): on this machine over
 ``--workers`` (default its usable CPUs), and with ``--cores N`` over an N-core Ray cluster too
@@ -50,7 +41,6 @@ multiprocessing timing anomalies").
 
 from __future__ import annotations
 
-import dataclasses
 import json
 import os
 import time
@@ -61,11 +51,12 @@ from dataclasses import dataclass, field
 import envs
 from reproduce.grid import registry
 from reproduce.grid.idle_cpu import idlest_cpu
+from reproduce.grid.plan_history import calibration, finished_walls, record_history
 from reproduce.grid.store import RecordStore, RunSpec
 
 __all__ = ["PlannedRun", "ColumnCost", "Speed", "Probe", "SpeedCheck", "plan_runs",
            "column_costs", "moppo_speed", "speed_check", "one_core", "estimate_s", "schedule",
-           "factor", "speed_key", "record_history", "this_cpu"]
+           "factor", "speed_key", "attach_records"]
 
 CHECK_S = 10.0  # the speed check's time box (seconds); a probe started before it ends finishes
 
@@ -152,6 +143,8 @@ class SpeedCheck:
     whole_machine: bool = False  # measured as a --whole-machine grid runs, not on one core
     # per pending run: the wall times (s) of its other seeds' records made on this CPU
     history: dict[RunSpec, tuple[float, ...]] = field(default_factory=dict)
+    # per finished run of the plan: its record's wall time (s), where made on this CPU
+    measured: dict[RunSpec, float] = field(default_factory=dict)
 
     @property
     def where(self) -> str:
@@ -168,62 +161,6 @@ def plan_runs(items: Sequence[tuple[str, RunSpec, RunSpec]], root: str) -> list[
         if spec not in seen:
             seen[spec] = PlannedRun(label, spec, probe, os.path.exists(store.path(spec)))
     return list(seen.values())
-
-
-def this_cpu() -> tuple[str, str, str]:
-    """(vendor, family, model) of this machine's CPU, as records name theirs."""
-    from reproduce.grid.machine import cpu_fields
-
-    try:
-        with open("/proc/cpuinfo") as fh:
-            info = cpu_fields(fh.read())
-    except OSError:
-        info = {}
-    return _cpu_key(info)
-
-
-def _cpu_key(machine: dict) -> tuple[str, str, str]:
-    return (str(machine.get("vendor_id", "")), str(machine.get("cpu family", "")),
-            str(machine.get("model", "")))
-
-
-def record_history(runs: Sequence[PlannedRun], root: str, cpu: tuple[str, str, str] | None = None,
-                   max_seed: int = 10) -> dict[RunSpec, tuple[float, ...]]:
-    """Per pending run with any: the wall times (s, sorted) of the finished (``status`` ok)
-    records of its other seeds below ``max_seed`` under ``root`` that were made on ``cpu``
-    (default :func:`this_cpu`; an unknown CPU matches nothing)."""
-    cpu = this_cpu() if cpu is None else cpu
-    if not any(cpu):
-        return {}
-    store, walls, out = RecordStore(root), {}, {}
-    for r in runs:
-        if r.done:
-            continue
-        times = []
-        for seed in range(max_seed):
-            if seed == r.spec.seed:
-                continue
-            path = store.path(dataclasses.replace(r.spec, seed=seed))
-            if path not in walls:
-                walls[path] = _wall_on(path, cpu)
-            if walls[path] is not None:
-                times.append(walls[path])
-        if times:
-            out[r.spec] = tuple(sorted(times))
-    return out
-
-
-def _wall_on(path: str, cpu: tuple[str, str, str]) -> float | None:
-    """A record's wall time (s) if it exists, finished and was made on ``cpu``; else None."""
-    try:
-        with open(path) as fh:
-            record = json.load(fh)
-    except (OSError, ValueError):
-        return None
-    if record.get("status") != "ok" or _cpu_key(record.get("extra", {}).get("machine", {})) != cpu:
-        return None
-    wall = record.get("wall_time_s")
-    return float(wall) if isinstance(wall, int | float) and wall > 0 else None
 
 
 def column_costs(runs: Sequence[PlannedRun]) -> list[ColumnCost]:
@@ -386,22 +323,42 @@ def _evaluated_share(spec: RunSpec) -> float:
     return registry.evaluated_share(spec.algorithm, spec.task_id, spec.run_budget, spec.config)
 
 
+def attach_records(check: SpeedCheck, runs: Sequence[PlannedRun], root: str) -> SpeedCheck:
+    """Fill ``check.history`` and ``check.measured`` from the records under ``root`` made on this
+    CPU (:mod:`reproduce.grid.plan_history`); returns ``check``."""
+    check.history = record_history(runs, root)
+    check.measured = finished_walls(runs, root)
+    return check
+
+
 def estimate_s(run: PlannedRun, check: SpeedCheck, runs: Sequence[PlannedRun],
                full_eval: bool = False) -> float:
     """The estimated wall seconds of ``run`` on one core, or on the whole machine where the
     check was made so (module docstring): test episodes as
     short as in the speed check, or (``full_eval``) all running to the horizon; 0 when done.
     A one-core run with measured siblings (``check.history``) gets their shortest wall time, or
-    (``full_eval``) their longest."""
+    (``full_eval``) their longest; else the speed-check estimate times :func:`calibration`."""
     if run.done:
         return 0.0
-    spec = run.spec
-    history = check.history.get(spec)
+    history = check.history.get(run.spec)
     if history and not check.whole_machine:  # measured siblings (module docstring)
         return history[-1] if full_eval else history[0]
+    # one ratio for both figures (taken at the horizon), so that low stays at most high
+    ratio = calibration(run.spec, check, runs, full_eval=True)
+    return _speed_estimate(run.spec, check, runs, full_eval) * (1.0 if ratio is None
+                                                               else ratio[0])
+
+
+def _probe_of(spec: RunSpec, check: SpeedCheck) -> Probe | None:
     kind = envs.task_spec(spec.task_id).kind
-    probe = check.probes.get((spec.algorithm, kind)) or next(
+    return check.probes.get((spec.algorithm, kind)) or next(
         (p for (a, _), p in check.probes.items() if a == spec.algorithm), None)
+
+
+def _speed_estimate(spec: RunSpec, check: SpeedCheck, runs: Sequence[PlannedRun],
+                    full_eval: bool) -> float:
+    """The speed check's estimate of ``spec`` (module docstring), whether or not it has run."""
+    probe = _probe_of(spec, check)
     scale, share = factor(probe, check, runs)
     if probe is not None:  # a run that evaluates at round ends only, against its probe
         share *= _evaluated_share(spec) / _evaluated_share(probe.spec)

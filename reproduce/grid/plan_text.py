@@ -16,6 +16,7 @@ from reproduce.grid.plan import (
     schedule,
     speed_key,
 )
+from reproduce.grid.plan_history import estimate_note
 from reproduce.grid.store import RunSpec
 
 __all__ = ["brief", "format_plan", "per_run_lines"]
@@ -66,7 +67,7 @@ def format_plan(name: str, runs: Sequence[PlannedRun], check: SpeedCheck, worker
     lines.append("estimated core time per column (test episodes as in the check – at the "
                  "horizon): " + "; ".join(f"{k} {_span(*v)}" for k, v in per.items()))
     lines += per_run_lines(runs, low, high, check.whole_machine,
-                           {} if check.whole_machine else check.history)
+                           {r.spec: estimate_note(r, check, runs) for r in runs})
     here = _span(schedule(low, workers)[0], schedule(high, workers)[0])
     lines.append(f"estimated wall time on this machine ({workers} worker(s)): {here} "
                  f"(total core time {_span(sum(low), sum(high))})")
@@ -85,31 +86,28 @@ def _settings(settings: str) -> str:
 
 def per_run_lines(runs: Sequence[PlannedRun], low: Sequence[float], high: Sequence[float],
                   whole_machine: bool = False,
-                  history: Mapping[RunSpec, tuple[float, ...]] | None = None) -> list[str]:
-    """The pending runs, longest first, one line per (column, task, estimate): which
+                  notes: Mapping[RunSpec, str] | None = None) -> list[str]:
+    """The pending runs, longest first, one line per (column, task, estimate, note): which
     preferences and seeds, and the estimate of each (low – high) on one core, or on the whole
-    machine; an estimate taken from ``history`` (its other seeds' records on this CPU) says
-    from how many."""
-    history = history or {}
-    groups: dict[tuple[str, str, float, float, int], list[PlannedRun]] = {}
+    machine, followed by its note (:func:`reproduce.grid.plan.estimate_note`: where it comes
+    from)."""
+    notes = notes or {}
+    groups: dict[tuple[str, str, float, float, str], list[PlannedRun]] = {}
     for r, lo, hi in zip(runs, low, high, strict=True):
         if not r.done:
-            key = (r.label, r.spec.task_id, round(lo), round(hi), len(history.get(r.spec, ())))
+            key = (r.label, r.spec.task_id, round(lo), round(hi), notes.get(r.spec, ""))
             groups.setdefault(key, []).append(r)
     if not groups:
         return ["no run left to train"]
     each = "the whole machine each" if whole_machine else "one core each"
     lines = [f"runs left, longest first ({each}; test episodes as in the check – at the "
              "horizon):"]
-    for (label, task, lo, hi, n), rs in sorted(groups.items(),
-                                               key=lambda g: (-g[0][3], g[0][:2])):
+    for (label, task, lo, hi, note), rs in sorted(groups.items(),
+                                                  key=lambda g: (-g[0][3], g[0][:2])):
         prefs = ",".join(dict.fromkeys(r.spec.preference for r in rs))
         seeds = ",".join(map(str, sorted({r.spec.seed for r in rs})))
-        measured = ("" if not n else " (measured: the wall time of 1 other seed's record on "
-                    "this CPU)" if n == 1 else f" (measured: the wall times of {n} other seeds' "
-                    "records on this CPU)")
         lines.append(f"  {label} {task} {prefs} seeds {seeds} ({len(rs)} run"
-                     f"{'s' if len(rs) > 1 else ''}): {_span(lo, hi)} each{measured}")
+                     f"{'s' if len(rs) > 1 else ''}): {_span(lo, hi)} each{note}")
     return lines
 
 

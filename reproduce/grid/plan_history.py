@@ -1,0 +1,148 @@
+"""The wall times of finished records that ``--plan`` and ``--within`` estimate from
+(:func:`reproduce.grid.plan.estimate_s`): only records made on this CPU (vendor, family and model,
+as each record's ``extra["machine"]`` names it) and finished (``status`` ok).
+
+Where the records of a pending run's other seeds (the same spec but
+for the seed) are present and were made on this CPU (vendor, family and model, as each record's
+``extra["machine"]`` names it), the run is estimated from their wall times instead: the shortest
+(``low``) and the longest (``high``). The speed check measures MOPPO with untrained policies,
+whose episodes end early and reset often, and the probe's factor carries the smoke budget's fixed
+costs; both can put a long run far from what it takes (a paper-budget PBMORL run on MO-Hopper-v2,
+planned at 3.6–4.9 h on an idle Zen 3 core, took 1.43 h on a Zen 4 core beside another run: it
+averaged 9,342 training env steps/s where the speed check, on that core, measured MOPPO with
+K = 6 at 5,436), while a sibling's wall time was measured under the same code path at the same
+budget. It still varies with the load beside the run (records made
+two at a time on two cores run slower than one alone) and is not used for ``--whole-machine``
+plans, since a record does not say how many cores it ran on.
+
+A run with no sibling records is the speed check's estimate times :func:`calibration`: the
+median of measured ÷ estimated over the plan's finished runs of the same task, budget and
+protocol on this CPU, for the same reasons (the speed check's bias is mostly the task's: its
+untrained policies' short episodes), so that the first seed of a new column borrows what the
+other columns' runs took.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import statistics
+from collections.abc import Sequence
+from typing import TYPE_CHECKING
+
+from reproduce.grid.store import RecordStore, RunSpec
+
+if TYPE_CHECKING:
+    from reproduce.grid.plan import PlannedRun, SpeedCheck
+
+__all__ = ["this_cpu", "record_history", "finished_walls", "calibration", "estimate_note"]
+
+
+def this_cpu() -> tuple[str, str, str]:
+    """(vendor, family, model) of this machine's CPU, as records name theirs."""
+    from reproduce.grid.machine import cpu_fields
+
+    try:
+        with open("/proc/cpuinfo") as fh:
+            info = cpu_fields(fh.read())
+    except OSError:
+        info = {}
+    return _cpu_key(info)
+
+
+def _cpu_key(machine: dict) -> tuple[str, str, str]:
+    return (str(machine.get("vendor_id", "")), str(machine.get("cpu family", "")),
+            str(machine.get("model", "")))
+
+
+def record_history(runs: Sequence[PlannedRun], root: str, cpu: tuple[str, str, str] | None = None,
+                   max_seed: int = 10) -> dict[RunSpec, tuple[float, ...]]:
+    """Per pending run with any: the wall times (s, sorted) of the finished (``status`` ok)
+    records of its other seeds below ``max_seed`` under ``root`` that were made on ``cpu``
+    (default :func:`this_cpu`; an unknown CPU matches nothing)."""
+    cpu = this_cpu() if cpu is None else cpu
+    if not any(cpu):
+        return {}
+    store, walls, out = RecordStore(root), {}, {}
+    for r in runs:
+        if r.done:
+            continue
+        times = []
+        for seed in range(max_seed):
+            if seed == r.spec.seed:
+                continue
+            path = store.path(dataclasses.replace(r.spec, seed=seed))
+            if path not in walls:
+                walls[path] = _wall_on(path, cpu)
+            if walls[path] is not None:
+                times.append(walls[path])
+        if times:
+            out[r.spec] = tuple(sorted(times))
+    return out
+
+
+def _wall_on(path: str, cpu: tuple[str, str, str]) -> float | None:
+    """A record's wall time (s) if it exists, finished and was made on ``cpu``; else None."""
+    try:
+        with open(path) as fh:
+            record = json.load(fh)
+    except (OSError, ValueError):
+        return None
+    if record.get("status") != "ok" or _cpu_key(record.get("extra", {}).get("machine", {})) != cpu:
+        return None
+    wall = record.get("wall_time_s")
+    return float(wall) if isinstance(wall, int | float) and wall > 0 else None
+
+
+def finished_walls(runs: Sequence[PlannedRun], root: str,
+                   cpu: tuple[str, str, str] | None = None) -> dict[RunSpec, float]:
+    """The wall time (s) of each of the plan's finished runs whose record under ``root`` was made
+    on ``cpu`` (default :func:`this_cpu`)."""
+    cpu = this_cpu() if cpu is None else cpu
+    if not any(cpu):
+        return {}
+    store, out = RecordStore(root), {}
+    for r in runs:
+        if r.done:
+            wall = _wall_on(store.path(r.spec), cpu)
+            if wall is not None:
+                out[r.spec] = wall
+    return out
+
+
+def calibration(spec: RunSpec, check: SpeedCheck, runs: Sequence[PlannedRun],
+                full_eval: bool = False) -> tuple[float, int] | None:
+    """(median of measured ÷ speed-check estimate, how many runs) over the plan's finished runs
+    of the same task, budget and protocol whose records were made on this CPU
+    (``check.measured``) and whose algorithm and MOPPO settings the check measured; None where
+    there is none, or on a whole-machine check (module docstring)."""
+    from reproduce.grid.plan import _probe_of, _speed_estimate, speed_key
+
+    if check.whole_machine:
+        return None
+    ratios = []
+    for r in runs:
+        wall = check.measured.get(r.spec)
+        same = (r.spec.task_id, r.spec.budget, r.spec.protocol) == (
+            spec.task_id, spec.budget, spec.protocol)
+        if (wall is None or not same or _probe_of(r.spec, check) is None
+                or speed_key(r.spec, runs) not in check.speeds):
+            continue
+        ratios.append(wall / max(_speed_estimate(r.spec, check, runs, full_eval), 1e-9))
+    return (statistics.median(ratios), len(ratios)) if ratios else None
+
+
+def estimate_note(run: PlannedRun, check: SpeedCheck, runs: Sequence[PlannedRun]) -> str:
+    """Where a pending run's estimate comes from, for ``--plan``'s line: its siblings' records,
+    a calibration, or (empty) the speed check alone."""
+    if run.done or check.whole_machine:
+        return ""
+    n = len(check.history.get(run.spec, ()))
+    if n:
+        return (" (measured: the wall time of 1 other seed's record on this CPU)" if n == 1 else
+                f" (measured: the wall times of {n} other seeds' records on this CPU)")
+    ratio = calibration(run.spec, check, runs, full_eval=True)
+    if ratio is None:
+        return ""
+    return (f" (the speed check ×{ratio[0]:.2f}, as {ratio[1]} finished run"
+            f"{'s' if ratio[1] > 1 else ''} of this task and budget on this CPU took)")
