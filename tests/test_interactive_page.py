@@ -89,9 +89,22 @@ def _until(pred, timeout=30.0):
     raise TimeoutError("the page never reached the expected state")
 
 
+def _settled(read, stale, tries=100):
+    """``read()`` once the page holds still: the chart is redrawn as the state is polled, so an
+    element found a moment ago can be gone when it is read (more often on a loaded machine);
+    such a read is retried."""
+    for _ in range(tries):
+        try:
+            return read()
+        except stale:
+            time.sleep(0.05)
+    return read()
+
+
 @pytest.mark.skipif(CHROMIUM is None or DRIVER is None, reason="no chromium/chromedriver")
 def test_in_chromium_the_chart_has_axes_and_the_finished_page_says_so(served):
     webdriver = pytest.importorskip("selenium.webdriver", reason="selenium is not installed")
+    from selenium.common.exceptions import StaleElementReferenceException as Stale
     from selenium.webdriver.chrome.options import Options
     from selenium.webdriver.chrome.service import Service
     from selenium.webdriver.common.by import By
@@ -107,25 +120,30 @@ def test_in_chromium_the_chart_has_axes_and_the_finished_page_says_so(served):
     driver = webdriver.Chrome(service=Service(DRIVER), options=opts)
     try:
         driver.get(url)
-        text = lambda css: [e.text for e in driver.find_elements(By.CSS_SELECTOR, css)]  # noqa: E731
+        def text(css):
+            return _settled(lambda: [e.text for e in driver.find_elements(By.CSS_SELECTOR, css)],
+                            Stale)
+
+        def by_id(id_, read):
+            return _settled(lambda: read(driver.find_element(By.ID, id_)), Stale)
+
         _until(lambda: text("#ep-xlabel") == ["speed (Σ m/s)"])
         assert text("#ep-ylabel") == ["energy (Σ reward)"]
-        assert driver.find_element(By.ID, "ep-ylabel").get_attribute("transform").endswith(
-            "rotate(-90)")
-        assert len(driver.find_elements(By.CSS_SELECTOR, "#ep line")) == 2 + 2 * 3  # axes, ticks
+        assert by_id("ep-ylabel", lambda e: e.get_attribute("transform")).endswith("rotate(-90)")
+        assert len(text("#ep line")) == 2 + 2 * 3  # axes, ticks
         assert len(text("#ep .tick-x")) == 3 and len(text("#ep .tick-y")) == 3
-        assert len(driver.find_elements(By.CSS_SELECTOR, "#ep circle")) == 3 + 2
-        assert not driver.find_element(By.ID, "done").is_displayed()
+        assert len(text("#ep circle")) == 3 + 2
+        assert not by_id("done", lambda e: e.is_displayed())
         state.update(final=[], **_finished(session))
-        done = _until(lambda: driver.find_element(By.ID, "done").is_displayed()
-                      and driver.find_element(By.ID, "done"))
-        assert driver.find_element(By.ID, "title").text == "The run is over"
-        assert "The run is over: no more questions." in done.text
-        assert "no more questions will be asked" in done.text
-        assert os.path.join(session.root, "result.json") in done.text
-        assert os.path.join(session.root, "final") + os.sep in done.text
-        assert not driver.find_element(By.ID, "buttons").is_displayed()
+        _until(lambda: by_id("done", lambda e: e.is_displayed()))
+        done = by_id("done", lambda e: e.text)
+        assert by_id("title", lambda e: e.text) == "The run is over"
+        assert "The run is over: no more questions." in done
+        assert "no more questions will be asked" in done
+        assert os.path.join(session.root, "result.json") in done
+        assert os.path.join(session.root, "final") + os.sep in done
+        assert not by_id("buttons", lambda e: e.is_displayed())
         assert text("#ep-xlabel") == ["speed (Σ m/s)"]  # the final EP keeps its axes
-        assert driver.find_element(By.ID, "ep-title").text == "Final EP"
+        assert by_id("ep-title", lambda e: e.text) == "Final EP"
     finally:
         driver.quit()

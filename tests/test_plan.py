@@ -294,7 +294,7 @@ def test_other_seeds_records_on_this_cpu_set_the_estimate(tmp_path):
     assert plan_history.record_history(runs, str(tmp_path), cpu=("", "", "")) == {}
     lines = plan_text.per_run_lines(runs, [plan_mod.estimate_s(r, check, runs) for r in runs],
                                     [plan_mod.estimate_s(r, check, runs, True) for r in runs],
-                                    notes={r.spec: plan_history.estimate_note(r, check, runs)
+                                    notes={r.spec: plan_mod.estimate_note(r, check, runs)
                                            for r in runs})
     assert any(ln.endswith("0:20:00 – 0:25:00 each (measured: the wall times of 2 other "
                            "seeds' records on this CPU)") for ln in lines)
@@ -324,17 +324,17 @@ def test_other_columns_finished_runs_calibrate_the_speed_check(tmp_path):
     # MOMPO seed 0 finished on this CPU in 0.5 × its estimate; seed 1 is pending
     done = [dataclasses.replace(r, done=True) if r is mompo[0] else r for r in runs]
     check.measured = {mompo[0].spec: 0.5 * plan_mod.estimate_s(mompo[0], check, runs)}
-    assert plan_history.calibration(moral[0].spec, check, done) == (pytest.approx(0.5), 1)
+    assert plan_mod.calibration(moral[0].spec, check, done) == (pytest.approx(0.5), 1)
     assert plan_mod.estimate_s(moral[0], check, done) == pytest.approx(0.5 * raw)
-    assert "×0.50, as 1 finished run of this task and budget" in plan_history.estimate_note(
+    assert "×0.50, as 1 finished run of this task and budget" in plan_mod.estimate_note(
         moral[0], check, done)
     # its own siblings win over the calibration
     check.history = {mompo[1].spec: (100.0,)}
     assert plan_mod.estimate_s(mompo[1], check, done) == 100.0
-    assert "1 other seed's record" in plan_history.estimate_note(mompo[1], check, done)
+    assert "1 other seed's record" in plan_mod.estimate_note(mompo[1], check, done)
     # another task's finished runs do not calibrate, nor does a whole-machine check
     other = {dataclasses.replace(mompo[0].spec, task_id="MO-Ant-v2"): 1.0}
-    assert plan_history.calibration(moral[0].spec, dataclasses.replace(check, measured=other),
+    assert plan_mod.calibration(moral[0].spec, dataclasses.replace(check, measured=other),
                                 done) is None
-    assert plan_history.calibration(moral[0].spec, dataclasses.replace(check, whole_machine=True),
+    assert plan_mod.calibration(moral[0].spec, dataclasses.replace(check, whole_machine=True),
                                 done) is None

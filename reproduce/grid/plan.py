@@ -43,6 +43,7 @@ from __future__ import annotations
 
 import json
 import os
+import statistics
 import time
 from collections.abc import Iterator, Sequence
 from contextlib import contextmanager
@@ -51,12 +52,12 @@ from dataclasses import dataclass, field
 import envs
 from reproduce.grid import registry
 from reproduce.grid.idle_cpu import idlest_cpu
-from reproduce.grid.plan_history import calibration, finished_walls, record_history
+from reproduce.grid.plan_history import finished_walls, record_history
 from reproduce.grid.store import RecordStore, RunSpec
 
 __all__ = ["PlannedRun", "ColumnCost", "Speed", "Probe", "SpeedCheck", "plan_runs",
            "column_costs", "moppo_speed", "speed_check", "one_core", "estimate_s", "schedule",
-           "factor", "speed_key", "attach_records"]
+           "factor", "speed_key", "attach_records", "calibration", "estimate_note"]
 
 CHECK_S = 10.0  # the speed check's time box (seconds); a probe started before it ends finishes
 
@@ -347,6 +348,42 @@ def estimate_s(run: PlannedRun, check: SpeedCheck, runs: Sequence[PlannedRun],
     ratio = calibration(run.spec, check, runs, full_eval=True)
     return _speed_estimate(run.spec, check, runs, full_eval) * (1.0 if ratio is None
                                                                else ratio[0])
+
+
+def calibration(spec: RunSpec, check: SpeedCheck, runs: Sequence[PlannedRun],
+                full_eval: bool = False) -> tuple[float, int] | None:
+    """(median of measured ÷ speed-check estimate, how many runs) over the plan's finished runs
+    of the same task, budget and protocol whose records were made on this CPU
+    (``check.measured``) and whose algorithm and MOPPO settings the check measured; None where
+    there is none, or on a whole-machine check (module docstring)."""
+    if check.whole_machine:
+        return None
+    ratios = []
+    for r in runs:
+        wall = check.measured.get(r.spec)
+        same = (r.spec.task_id, r.spec.budget, r.spec.protocol) == (
+            spec.task_id, spec.budget, spec.protocol)
+        if (wall is None or not same or _probe_of(r.spec, check) is None
+                or speed_key(r.spec, runs) not in check.speeds):
+            continue
+        ratios.append(wall / max(_speed_estimate(r.spec, check, runs, full_eval), 1e-9))
+    return (statistics.median(ratios), len(ratios)) if ratios else None
+
+
+def estimate_note(run: PlannedRun, check: SpeedCheck, runs: Sequence[PlannedRun]) -> str:
+    """Where a pending run's estimate comes from, for ``--plan``'s line: its siblings' records,
+    a calibration, or (empty) the speed check alone."""
+    if run.done or check.whole_machine:
+        return ""
+    n = len(check.history.get(run.spec, ()))
+    if n:
+        return (" (measured: the wall time of 1 other seed's record on this CPU)" if n == 1 else
+                f" (measured: the wall times of {n} other seeds' records on this CPU)")
+    ratio = calibration(run.spec, check, runs, full_eval=True)
+    if ratio is None:
+        return ""
+    return (f" (the speed check ×{ratio[0]:.2f}, as {ratio[1]} finished run"
+            f"{'s' if ratio[1] > 1 else ''} of this task and budget on this CPU took)")
 
 
 def _probe_of(spec: RunSpec, check: SpeedCheck) -> Probe | None:

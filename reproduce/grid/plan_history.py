@@ -15,7 +15,8 @@ budget. It still varies with the load beside the run (records made
 two at a time on two cores run slower than one alone) and is not used for ``--whole-machine``
 plans, since a record does not say how many cores it ran on.
 
-A run with no sibling records is the speed check's estimate times :func:`calibration`: the
+A run with no sibling records is the speed check's estimate times
+:func:`reproduce.grid.plan.calibration`: the
 median of measured ÷ estimated over the plan's finished runs of the same task, budget and
 protocol on this CPU, for the same reasons (the speed check's bias is mostly the task's: its
 untrained policies' short episodes), so that the first seed of a new column borrows what the
@@ -26,16 +27,19 @@ from __future__ import annotations
 
 import dataclasses
 import json
-import statistics
 from collections.abc import Sequence
-from typing import TYPE_CHECKING
+from typing import Protocol
 
 from reproduce.grid.store import RecordStore, RunSpec
 
-if TYPE_CHECKING:
-    from reproduce.grid.plan import PlannedRun, SpeedCheck
+__all__ = ["this_cpu", "record_history", "finished_walls"]
 
-__all__ = ["this_cpu", "record_history", "finished_walls", "calibration", "estimate_note"]
+
+class PlannedRun(Protocol):
+    """What is read of a :class:`reproduce.grid.plan.PlannedRun` here."""
+
+    spec: RunSpec
+    done: bool
 
 
 def this_cpu() -> tuple[str, str, str]:
@@ -108,41 +112,3 @@ def finished_walls(runs: Sequence[PlannedRun], root: str,
             if wall is not None:
                 out[r.spec] = wall
     return out
-
-
-def calibration(spec: RunSpec, check: SpeedCheck, runs: Sequence[PlannedRun],
-                full_eval: bool = False) -> tuple[float, int] | None:
-    """(median of measured ÷ speed-check estimate, how many runs) over the plan's finished runs
-    of the same task, budget and protocol whose records were made on this CPU
-    (``check.measured``) and whose algorithm and MOPPO settings the check measured; None where
-    there is none, or on a whole-machine check (module docstring)."""
-    from reproduce.grid.plan import _probe_of, _speed_estimate, speed_key
-
-    if check.whole_machine:
-        return None
-    ratios = []
-    for r in runs:
-        wall = check.measured.get(r.spec)
-        same = (r.spec.task_id, r.spec.budget, r.spec.protocol) == (
-            spec.task_id, spec.budget, spec.protocol)
-        if (wall is None or not same or _probe_of(r.spec, check) is None
-                or speed_key(r.spec, runs) not in check.speeds):
-            continue
-        ratios.append(wall / max(_speed_estimate(r.spec, check, runs, full_eval), 1e-9))
-    return (statistics.median(ratios), len(ratios)) if ratios else None
-
-
-def estimate_note(run: PlannedRun, check: SpeedCheck, runs: Sequence[PlannedRun]) -> str:
-    """Where a pending run's estimate comes from, for ``--plan``'s line: its siblings' records,
-    a calibration, or (empty) the speed check alone."""
-    if run.done or check.whole_machine:
-        return ""
-    n = len(check.history.get(run.spec, ()))
-    if n:
-        return (" (measured: the wall time of 1 other seed's record on this CPU)" if n == 1 else
-                f" (measured: the wall times of {n} other seeds' records on this CPU)")
-    ratio = calibration(run.spec, check, runs, full_eval=True)
-    if ratio is None:
-        return ""
-    return (f" (the speed check ×{ratio[0]:.2f}, as {ratio[1]} finished run"
-            f"{'s' if ratio[1] > 1 else ''} of this task and budget on this CPU took)")

@@ -11,12 +11,12 @@ from reproduce.grid.plan import (
     PlannedRun,
     SpeedCheck,
     column_costs,
+    estimate_note,
     estimate_s,
     factor,
     schedule,
     speed_key,
 )
-from reproduce.grid.plan_history import estimate_note
 from reproduce.grid.store import RunSpec
 
 __all__ = ["brief", "format_plan", "per_run_lines"]
