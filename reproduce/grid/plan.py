@@ -359,14 +359,13 @@ def calibration(spec: RunSpec, check: SpeedCheck, runs: Sequence[PlannedRun],
     if check.whole_machine:
         return None
     ratios = []
-    for r in runs:
-        wall = check.measured.get(r.spec)
-        same = (r.spec.task_id, r.spec.budget, r.spec.protocol) == (
+    for done, wall in check.measured.items():  # the few finished runs, not the whole plan
+        same = (done.task_id, done.budget, done.protocol) == (
             spec.task_id, spec.budget, spec.protocol)
-        if (wall is None or not same or _probe_of(r.spec, check) is None
-                or speed_key(r.spec, runs) not in check.speeds):
+        if (not same or _probe_of(done, check) is None
+                or speed_key(done, runs) not in check.speeds):
             continue
-        ratios.append(wall / max(_speed_estimate(r.spec, check, runs, full_eval), 1e-9))
+        ratios.append(wall / max(_speed_estimate(done, check, runs, full_eval), 1e-9))
     return (statistics.median(ratios), len(ratios)) if ratios else None
 
 
