@@ -7,10 +7,10 @@ from __future__ import annotations
 import json
 import os
 import signal
-import subprocess
-import sys
 import time
 from pathlib import Path
+
+from resume_helpers import start_grid, swimmer_spec, wait_for_file
 
 from reproduce.grid.checkpoint_cache import (
     CHECKPOINTS_ENV,
@@ -22,10 +22,7 @@ from reproduce.grid.runner import CHECKPOINT_ENV, run_grid
 from reproduce.grid.store import RecordStore, RunSpec
 
 ROOT = Path(__file__).resolve().parents[1]
-TINY = {"num_envs": 2, "num_steps": 64, "num_minibatches": 4, "update_epochs": 2,
-        "torch_threads": 1}
-SPEC = RunSpec("PBMORL", "MO-Swimmer-v2", "f1", 0, "smoke", 64 * 2 * 40,
-               {"moppo": TINY, "n_queries": 6, "iterations_per_round": 2})
+SPEC = swimmer_spec(40)
 
 
 def test_the_folder_is_the_flag_else_the_variable_else_the_xdg_cache(monkeypatch, tmp_path):
@@ -57,17 +54,9 @@ def test_a_run_cut_off_in_one_work_tree_resumes_in_another(tmp_path, capfd, monk
     whole, first, second = tmp_path / "whole", tmp_path / "tree-1", tmp_path / "tree-2"
     run_grid([SPEC], whole, workers=1, progress=False, checkpoints=tmp_path / "other-cache")
     ckpt = RecordStore(first, cache).checkpoint_path(SPEC)
-    code = ("import json, sys; from reproduce.grid.runner import run_grid; "
-            "from reproduce.grid.store import RunSpec; "
-            "run_grid([RunSpec.from_dict(json.loads(sys.argv[1]))], sys.argv[2], workers=1, "
-            "progress=False, checkpoints=sys.argv[3])")
-    env = {**os.environ, CHECKPOINT_ENV: "0", "PYTHONPATH": str(ROOT)}
-    proc = subprocess.Popen([sys.executable, "-c", code, json.dumps(SPEC.to_dict()), str(first),
-                             str(cache)], env=env, cwd=ROOT, start_new_session=True)
+    proc = start_grid(SPEC, first, "0", checkpoints=cache)
     try:
-        deadline = time.monotonic() + 240
-        while not os.path.exists(ckpt) and proc.poll() is None and time.monotonic() < deadline:
-            time.sleep(0.05)
+        wait_for_file(ckpt, proc)
         time.sleep(0.5)
         assert proc.poll() is None, "the run ended before it could be cut off"
         os.killpg(proc.pid, signal.SIGKILL)

@@ -14,6 +14,13 @@ A checkpoint is refused (and the run starts afresh, with a warning) when it was 
 another run (algorithm, task, seed, budget, config) or by other code: the identity includes a
 fingerprint of the suite's source files, so a resumed record never mixes two code versions.
 
+**A stop that saves first.** While a run trains under :func:`stops_at_save_point` (the grid's
+runner puts every checkpointed run there), :func:`request_stop` asks it to stop at its next save
+point: :meth:`Checkpoint.maybe_save` then saves at once, due or not, and raises
+:class:`KeyboardInterrupt`, so a run stopped by SIGTERM or Ctrl-C loses none of its work (the
+runner's signal handling, :class:`reproduce.grid.pool.StopSignals`, asks for it on the first
+signal and stops at once on the second or after a grace period).
+
 Checkpoints are pickles: load only your own (the runner keeps them in a cache folder outside the
 work tree, :mod:`reproduce.grid.checkpoint_cache`, and removes each one when its record is written).
 """
@@ -25,14 +32,16 @@ import os
 import pickle
 import time
 import warnings
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
 from functools import lru_cache
 from pathlib import Path
 from typing import Any
 
 from pbmorl.core.atomic import atomic_write
 
-__all__ = ["Checkpoint", "CHECKPOINT_FORMAT", "code_fingerprint"]
+__all__ = ["Checkpoint", "CHECKPOINT_FORMAT", "code_fingerprint", "stops_at_save_point",
+           "request_stop", "stop_requested", "clear_stop_request"]
 
 CHECKPOINT_FORMAT = "pbmorl-checkpoint-v1"
 _PACKAGES = ("pbmorl", "baselines", "envs")  # the code a run executes
@@ -48,6 +57,48 @@ def code_fingerprint() -> str:
             digest.update(str(path.relative_to(root)).encode())
             digest.update(path.read_bytes())
     return digest.hexdigest()
+
+
+class _StopAtSave:
+    """This process's stop request (signals are process-wide): the checkpoint of the run that
+    may stop at its next save point (``live``) and the reason a stop was asked for."""
+
+    live: Checkpoint | None = None
+    requested: str | None = None
+
+
+@contextmanager
+def stops_at_save_point(checkpoint: Checkpoint | None) -> Iterator[None]:
+    """For its span, :func:`request_stop` makes ``checkpoint``'s next :meth:`~Checkpoint.maybe_save`
+    save and stop the run (None: a run without a checkpoint, which :func:`request_stop` declines).
+    A request left over is cleared at the end."""
+    before = _StopAtSave.live
+    _StopAtSave.live = checkpoint
+    try:
+        yield
+    finally:
+        _StopAtSave.live = before
+        _StopAtSave.requested = None
+
+
+def request_stop(reason: str) -> bool:
+    """Ask the run training under :func:`stops_at_save_point` to save a checkpoint at its next
+    save point and stop there (a :class:`KeyboardInterrupt` naming ``reason``). Returns False,
+    asking nothing, where no checkpointed run is training in this process."""
+    if _StopAtSave.live is None:
+        return False
+    _StopAtSave.requested = _StopAtSave.requested or reason
+    return True
+
+
+def stop_requested() -> str | None:
+    """The reason of a pending :func:`request_stop`, or None."""
+    return _StopAtSave.requested
+
+
+def clear_stop_request() -> None:
+    """Withdraw a pending :func:`request_stop`."""
+    _StopAtSave.requested = None
 
 
 class Checkpoint:
@@ -113,7 +164,15 @@ class Checkpoint:
             self.on_save(self.saves)
 
     def maybe_save(self, state: Any) -> bool:
-        """Save when :meth:`due`; returns whether it saved."""
+        """Save when :meth:`due`; returns whether it saved.
+
+        Raises:
+            KeyboardInterrupt: a stop was requested for this run (:func:`request_stop`); the
+                state was saved first."""
+        if _StopAtSave.requested is not None and _StopAtSave.live is self:
+            self.save(state)
+            raise KeyboardInterrupt(f"{_StopAtSave.requested}: stopped at a save point, "
+                                    f"checkpoint saved to {self.path}")
         if not self.due():
             return False
         self.save(state)

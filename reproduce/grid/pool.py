@@ -11,16 +11,19 @@ from __future__ import annotations
 
 import multiprocessing as mp
 import os
+import sys
 from collections.abc import Callable, Sequence
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor
 from concurrent.futures import wait as wait_futures
 from typing import Any
 
 from envs.batched import default_threads
+from pbmorl.core.checkpoint import clear_stop_request, request_stop, stop_requested
 from pbmorl.core.interface import RunResult
 from reproduce.grid.store import RunSpec
 
-__all__ = ["RunInterrupted", "GridStopped", "StopSignals", "CHECK_S", "THREAD_ENV", "cpu_share",
+__all__ = ["RunInterrupted", "GridStopped", "StopSignals", "CHECK_S", "STOP_GRACE_S",
+           "STOP_GRACE_ENV", "stop_grace_s", "THREAD_ENV", "cpu_share",
            "init_worker", "InProcess", "LocalPool", "RayPool", "make_executor"]
 
 Run = Callable[..., RunResult]  # run(spec, checkpoint=path): one run here, its result
@@ -56,21 +59,44 @@ def cpu_share(cpus: Sequence[int], workers: int, index: int) -> list[int]:
     return cpus[start:start + size + (i < extra)]
 
 
+def _worker_stop(_signum: int, _frame: Any) -> None:
+    """A pool worker's SIGTERM (the driver ending its pool, or the parent's death): a
+    checkpointed run here stops at its next save point with its checkpoint saved
+    (:func:`pbmorl.core.checkpoint.request_stop`; the runner returns it as
+    :class:`RunInterrupted`), or ends after :func:`stop_grace_s` seconds; a worker with no such
+    run, or a second SIGTERM, ends at once."""
+    import signal
+    if stop_requested() is None and request_stop("SIGTERM"):
+        signal.signal(signal.SIGALRM, _worker_end)
+        signal.setitimer(signal.ITIMER_REAL, stop_grace_s())
+        return
+    _worker_end()
+
+
+def _worker_end(*_: Any) -> None:
+    """End this worker as SIGTERM's default action does."""
+    import signal
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
+    os.kill(os.getpid(), signal.SIGTERM)
+
+
 def init_worker(counter: Any = None, workers: int = 0) -> None:
-    """Pool worker setup: Ctrl-C is the driver's to handle (it ends the workers); on Linux a
-    worker also gets SIGTERM when its parent (the pool's server process) dies, so a driver killed
-    outright leaves no worker computing on. With ``counter`` (a shared int) the worker keeps to
-    its share of the CPUs (:func:`cpu_share`), so its physics threads (one per CPU it may use,
-    ``envs.batched.default_threads``) do not contend with the other workers': two Go2 PBMORL runs
-    side by side, each with 2 physics threads on 2 cores, trained at 0.72 of the rate their
-    one-core speed check predicts. Physics threads do not change records (tested)."""
+    """Pool worker setup: Ctrl-C is the driver's to handle (it ends the workers with SIGTERM,
+    which lets a checkpointed run save at its next save point first: :func:`_worker_stop`); on
+    Linux a worker also gets SIGTERM when its parent (the pool's server process) dies, so a
+    driver killed outright leaves no worker computing on for long. With ``counter`` (a shared
+    int) the worker keeps to its share of the CPUs (:func:`cpu_share`), so its physics threads
+    (one per CPU it may use, ``envs.batched.default_threads``) do not contend with the other
+    workers': two Go2 PBMORL runs side by side, each with 2 physics threads on 2 cores, trained
+    at 0.72 of the rate their one-core speed check predicts. Physics threads do not change
+    records (tested)."""
     import signal
     if counter is not None and hasattr(os, "sched_setaffinity"):
         with counter.get_lock():
             index, counter.value = counter.value, counter.value + 1
         os.sched_setaffinity(0, cpu_share(os.sched_getaffinity(0), workers, index))
     signal.signal(signal.SIGINT, signal.SIG_IGN)
-    signal.signal(signal.SIGTERM, signal.SIG_DFL)
+    signal.signal(signal.SIGTERM, _worker_stop)
     os.environ.update(THREAD_ENV)
     try:
         import ctypes
@@ -80,12 +106,30 @@ def init_worker(counter: Any = None, workers: int = 0) -> None:
         pass
 
 
+STOP_GRACE_S = 60.0  # seconds a stopping run may take to reach its next save point
+STOP_GRACE_ENV = "PBMORL_STOP_GRACE_S"  # overrides it
+
+
+def stop_grace_s() -> float:
+    """:data:`STOP_GRACE_S`, or the :data:`STOP_GRACE_ENV` variable's value (seconds, > 0)."""
+    value = float(os.environ.get(STOP_GRACE_ENV, STOP_GRACE_S))
+    if not value > 0:
+        raise ValueError(f"{STOP_GRACE_ENV} must be a number of seconds > 0, got {value!r}")
+    return value
+
+
 class StopSignals:
     """In the main thread, turn SIGTERM and SIGINT into a stop of the grid for its span, restoring
-    the previous handlers afterwards. With ``immediate`` (runs in this process) the handler raises
-    :class:`GridStopped` at once, so the running run stops; otherwise it only records the request
-    and the scheduler raises at its next check (at most ``CHECK_S`` later), so a stop never lands
-    inside the pool's own bookkeeping (a worker half started would outlive it)."""
+    the previous handlers afterwards.
+
+    With ``immediate`` (runs in this process) the handler stops the running run: on the first
+    signal, where a checkpointed run trains (:func:`pbmorl.core.checkpoint.request_stop`), at its
+    next save point with a checkpoint saved, so its work since the last periodic save is kept;
+    :class:`GridStopped` is raised at once on a second signal, after :func:`stop_grace_s` seconds
+    without a save point (SIGALRM), or where no checkpointed run trains. Otherwise the handler
+    only records the request and the scheduler raises at its next check (at most ``CHECK_S``
+    later), so a stop never lands inside the pool's own bookkeeping (a worker half started would
+    outlive it)."""
 
     last: str | None = None  # the last signal turned into a stop (a run may catch the raise)
 
@@ -106,9 +150,22 @@ class StopSignals:
     def _handle(self, signum: int, _frame: Any) -> None:
         import signal
         name = signal.Signals(signum).name
+        first = self.requested is None
         StopSignals.last = self.requested = self.requested or name
-        if self.immediate:
-            raise GridStopped(name)
+        if not self.immediate:
+            return
+        if first and request_stop(name):
+            grace = stop_grace_s()
+            self.saved.setdefault(signal.SIGALRM, signal.signal(signal.SIGALRM, self._overdue))
+            signal.setitimer(signal.ITIMER_REAL, grace)
+            print(f"{name}: the run stops at its next save point, its checkpoint saved (within "
+                  f"{grace:g} s; {name} again stops it now)", file=sys.stderr, flush=True)
+            return
+        raise GridStopped(name)
+
+    def _overdue(self, _signum: int, _frame: Any) -> None:
+        """The grace period ran out before a save point: stop now."""
+        raise GridStopped(self.requested or "SIGTERM")
 
     def check(self) -> None:
         """Raise :class:`GridStopped` if a stop was requested."""
@@ -117,6 +174,9 @@ class StopSignals:
 
     def __exit__(self, *_: Any) -> None:
         import signal
+        if signal.SIGALRM in self.saved:
+            signal.setitimer(signal.ITIMER_REAL, 0)
+        clear_stop_request()
         for sig, handler in self.saved.items():
             signal.signal(sig, handler)
 

@@ -10,11 +10,12 @@ locks) is :class:`~reproduce.grid.store.RecordStore`'s, see :mod:`reproduce.grid
   appears (loaded) or the lock goes away (run here); with ``locked="skip"`` the spec is skipped
   and its result is None.
 - **Stops.** ``"ok"`` and ``"diverged"`` (a non-finite loss: a final result) are stored. An
-  interrupted run (Ctrl-C, or SIGTERM as ``kill`` and cluster schedulers send it) is not: the
-  grid stops, locks are released, workers are ended (none outlives the driver: they also get
-  SIGTERM when their parent process dies), and :class:`GridStopped` (a
-  :class:`KeyboardInterrupt`, naming the signal) is raised; a rerun resumes with the runs still
-  missing.
+  interrupted run (Ctrl-C, or SIGTERM as ``kill`` and cluster schedulers send it) is not: a
+  checkpointed run goes on to its next save point and saves there (a second signal, or a
+  minute without one, stops it at once), the grid stops, locks are released, workers are
+  ended (none outlives the driver: they also get SIGTERM when their parent process dies), and
+  :class:`GridStopped` (a :class:`KeyboardInterrupt`, naming the signal) is raised; a rerun
+  resumes with the runs still missing.
 - **Executors** (:mod:`reproduce.grid.pool`). ``"local"``: a process pool (forkserver, else
   spawn) of ``workers`` processes; ``workers=1`` runs in this process. ``"ray"``: the same
   :func:`execute` as Ray tasks (one CPU each) on ``address`` (None: a local cluster, or the one
@@ -44,7 +45,7 @@ from typing import Any
 
 import envs
 from envs.batched import default_threads
-from pbmorl.core.checkpoint import Checkpoint
+from pbmorl.core.checkpoint import Checkpoint, stops_at_save_point
 from pbmorl.core.interface import RunResult, RunStoppedError
 from pbmorl.core.progress import progress_reported_to
 from reproduce.grid import registry
@@ -102,7 +103,9 @@ def execute(spec: RunSpec, threads: int = 1, checkpoint: str | None = None,
     With ``checkpoint`` (a file path; the grid gives each run one in its checkpoint folder) an
     algorithm that declares ``checkpoints`` saves its state there every ``checkpoint_every_s``
     seconds (default :data:`CHECKPOINT_EVERY_S`, or the :data:`CHECKPOINT_ENV` variable) and a
-    run that finds one resumes from it (:mod:`pbmorl.core.checkpoint`).
+    run that finds one resumes from it (:mod:`pbmorl.core.checkpoint`); a stop asked for while it
+    trains (SIGTERM, Ctrl-C: :class:`reproduce.grid.pool.StopSignals`) waits for its next save
+    point and saves there (:func:`pbmorl.core.checkpoint.stops_at_save_point`).
 
     Returns the result (status ``"ok"`` or ``"diverged"``) with the spec and the machine
     (:func:`reproduce.grid.machine.machine_info`) in ``extra``.
@@ -130,7 +133,7 @@ def execute(spec: RunSpec, threads: int = 1, checkpoint: str | None = None,
     try:
         torch.set_num_threads(threads)
         with threadpool_limits(limits=threads), updating_in_threads(update):
-            with _live_progress(checkpoint):
+            with _live_progress(checkpoint), stops_at_save_point(kwargs.get("checkpoint")):
                 result = cls().run(spec.task_id, spec.run_budget, spec.seed,
                                    decision_maker=dm, config=config, progress=False, **kwargs)
     except RunStoppedError as err:
