@@ -13,6 +13,7 @@ import envs
 from pbmorl.core.weights import das_dennis
 from reproduce import table6, table7
 from reproduce.grid import plan as plan_mod
+from reproduce.grid import plan_estimate as estimate_mod
 from reproduce.grid import plan_history, plan_text
 from reproduce.grid.budgets import get_budget
 from reproduce.grid.plan import (
@@ -108,15 +109,15 @@ def test_estimate_scales_with_measured_speeds(tmp_path):
     probe_s = 2 * (1000 / 1000.0 + 2000 / 500.0)
     check.probes[("MOMPO", "mujoco")] = Probe(swim.probe, probe_s, 1000, 2000)
     train = swim.spec.total_env_steps
-    assert plan_mod.estimate_s(swim, check, runs) == pytest.approx(
+    assert estimate_mod.estimate_s(swim, check, runs) == pytest.approx(
         2 * (train / 1000 + 2 * train / 500))
-    assert plan_mod.estimate_s(swim, check, runs, full_eval=True) == pytest.approx(
+    assert estimate_mod.estimate_s(swim, check, runs, full_eval=True) == pytest.approx(
         2 * (train / 1000 + 2 * train / 500))
-    assert plan_mod.estimate_s(ant, check, runs) == pytest.approx(
+    assert estimate_mod.estimate_s(ant, check, runs) == pytest.approx(
         2 * (train / 250 + train * 2 * 3 / 125))
-    assert plan_mod.estimate_s(ant, check, runs, full_eval=True) == pytest.approx(
+    assert estimate_mod.estimate_s(ant, check, runs, full_eval=True) == pytest.approx(
         2 * (train / 250 + train * 2 * 6 / 125))
-    assert plan_mod.estimate_s(PlannedRun(swim.label, swim.spec, swim.probe, True), check,
+    assert estimate_mod.estimate_s(PlannedRun(swim.label, swim.spec, swim.probe, True), check,
                                runs) == 0.0
 
 
@@ -134,7 +135,7 @@ def test_a_population_is_measured_with_its_own_k(tmp_path):
     check.speeds[plan_mod.speed_key(pb.probe, runs)] = _speed("MO-Swimmer-v2", 6, 600.0, 300.0,
                                                          0.5, 0.5)
     check.probes[("PBMORL", "mujoco")] = Probe(pb.probe, 3 * (600 / 600 + 300 / 300), 600, 300)
-    factor, share = plan_mod.factor(check.probes[("PBMORL", "mujoco")], check, runs)
+    factor, share = estimate_mod.factor(check.probes[("PBMORL", "mujoco")], check, runs)
     assert factor == pytest.approx(3.0) and share == pytest.approx(1.0)
 
 
@@ -283,18 +284,18 @@ def test_other_seeds_records_on_this_cpu_set_the_estimate(tmp_path):
     assert not any(r.spec.preference == "f2" for r in pending if r.spec in history)
     check.history = history
     seed4 = next(r for r in f1_left if r.spec.seed == 4)
-    assert plan_mod.estimate_s(seed4, check, runs) == 1200.0
-    assert plan_mod.estimate_s(seed4, check, runs, full_eval=True) == 1500.0
+    assert estimate_mod.estimate_s(seed4, check, runs) == 1200.0
+    assert estimate_mod.estimate_s(seed4, check, runs, full_eval=True) == 1500.0
     f2 = next(r for r in pending if r.spec.preference == "f2")
-    before = plan_mod.estimate_s(f2, dataclasses.replace(check, history={}), runs)
-    assert plan_mod.estimate_s(f2, check, runs) == before > 0
+    before = estimate_mod.estimate_s(f2, dataclasses.replace(check, history={}), runs)
+    assert estimate_mod.estimate_s(f2, check, runs) == before > 0
     # a whole-machine check does not take one-core wall times
     whole = dataclasses.replace(check, whole_machine=True)
-    assert plan_mod.estimate_s(seed4, whole, runs) != 1200.0
+    assert estimate_mod.estimate_s(seed4, whole, runs) != 1200.0
     assert plan_history.record_history(runs, str(tmp_path), cpu=("", "", "")) == {}
-    lines = plan_text.per_run_lines(runs, [plan_mod.estimate_s(r, check, runs) for r in runs],
-                                    [plan_mod.estimate_s(r, check, runs, True) for r in runs],
-                                    notes={r.spec: plan_mod.estimate_note(r, check, runs)
+    lines = plan_text.per_run_lines(runs, [estimate_mod.estimate_s(r, check, runs) for r in runs],
+                                    [estimate_mod.estimate_s(r, check, runs, True) for r in runs],
+                                    notes={r.spec: estimate_mod.estimate_note(r, check, runs)
                                            for r in runs})
     assert any(ln.endswith("0:20:00 – 0:25:00 each (measured: the wall times of 2 other "
                            "seeds' records on this CPU)") for ln in lines)
@@ -318,23 +319,23 @@ def test_other_columns_finished_runs_calibrate_the_speed_check(tmp_path):
         check.probes[(r.spec.algorithm, "mujoco")] = Probe(r.probe, 1.0 / 1000 + 1.0 / 500, 1, 1)
     mompo = sorted((r for r in runs if r.spec.algorithm == "MOMPO"), key=lambda r: r.spec.seed)
     moral = [r for r in runs if r.spec.algorithm == "MORAL"]
-    raw = plan_mod.estimate_s(moral[0], check, runs)
+    raw = estimate_mod.estimate_s(moral[0], check, runs)
     train = moral[0].spec.total_env_steps
     assert raw == pytest.approx(train / 1000 + train / 500)
     # MOMPO seed 0 finished on this CPU in 0.5 × its estimate; seed 1 is pending
     done = [dataclasses.replace(r, done=True) if r is mompo[0] else r for r in runs]
-    check.measured = {mompo[0].spec: 0.5 * plan_mod.estimate_s(mompo[0], check, runs)}
-    assert plan_mod.calibration(moral[0].spec, check, done) == (pytest.approx(0.5), 1)
-    assert plan_mod.estimate_s(moral[0], check, done) == pytest.approx(0.5 * raw)
-    assert "×0.50, as 1 finished run of this task and budget" in plan_mod.estimate_note(
+    check.measured = {mompo[0].spec: 0.5 * estimate_mod.estimate_s(mompo[0], check, runs)}
+    assert estimate_mod.calibration(moral[0].spec, check, done) == (pytest.approx(0.5), 1)
+    assert estimate_mod.estimate_s(moral[0], check, done) == pytest.approx(0.5 * raw)
+    assert "×0.50, as 1 finished run of this task and budget" in estimate_mod.estimate_note(
         moral[0], check, done)
     # its own siblings win over the calibration
     check.history = {mompo[1].spec: (100.0,)}
-    assert plan_mod.estimate_s(mompo[1], check, done) == 100.0
-    assert "1 other seed's record" in plan_mod.estimate_note(mompo[1], check, done)
+    assert estimate_mod.estimate_s(mompo[1], check, done) == 100.0
+    assert "1 other seed's record" in estimate_mod.estimate_note(mompo[1], check, done)
     # another task's finished runs do not calibrate, nor does a whole-machine check
     other = {dataclasses.replace(mompo[0].spec, task_id="MO-Ant-v2"): 1.0}
-    assert plan_mod.calibration(moral[0].spec, dataclasses.replace(check, measured=other),
+    assert estimate_mod.calibration(moral[0].spec, dataclasses.replace(check, measured=other),
                                 done) is None
-    assert plan_mod.calibration(moral[0].spec, dataclasses.replace(check, whole_machine=True),
+    assert estimate_mod.calibration(moral[0].spec, dataclasses.replace(check, whole_machine=True),
                                 done) is None

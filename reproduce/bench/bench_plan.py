@@ -18,7 +18,8 @@ import time
 from reproduce.grid.budgets import get_budget
 from reproduce.grid.cli import plan_items
 from reproduce.grid.experiments import EXPERIMENTS
-from reproduce.grid.plan import estimate_s, plan_runs, schedule, speed_check
+from reproduce.grid.plan import plan_runs, schedule, speed_check
+from reproduce.grid.plan_estimate import estimate_s
 
 __all__ = ["bench_plan"]
 

@@ -24,13 +24,8 @@ from pbmorl.core.interface import RunResult
 from reproduce.grid import registry
 from reproduce.grid.budgets import BUDGETS, PROTOCOLS, BudgetLevel, get_budget
 from reproduce.grid.experiments import Experiment
-from reproduce.grid.plan import (
-    PlannedRun,
-    attach_records,
-    estimate_s,
-    plan_runs,
-    speed_check,
-)
+from reproduce.grid.plan import PlannedRun, plan_runs, speed_check
+from reproduce.grid.plan_estimate import attach_records, estimate_s
 from reproduce.grid.plan_text import brief, format_plan
 from reproduce.grid.runner import RECORD_ROOT, GridStopped, RecordStore, RunSpec, run_grid
 

@@ -31,7 +31,8 @@ horizon (``high``, what policies that learned to walk or stand cost; on tasks th
 early both agree).
 **Measured history first** (:mod:`reproduce.grid.plan_history`): a pending run whose other
 seeds' records were made on this CPU is estimated from their wall times; one without is the
-speed check's estimate calibrated by the plan's finished runs of its task and budget.
+speed check's estimate calibrated by the plan's finished runs of its task and budget. The
+estimates themselves are :mod:`reproduce.grid.plan_estimate`'s; this module measures.
 
 Runs are scheduled longest-first over the workers (one core each): on this machine over
 ``--workers`` (default its usable CPUs), and with ``--cores N`` over an N-core Ray cluster too
@@ -43,7 +44,6 @@ from __future__ import annotations
 
 import json
 import os
-import statistics
 import time
 from collections.abc import Iterator, Sequence
 from contextlib import contextmanager
@@ -52,12 +52,10 @@ from dataclasses import dataclass, field
 import envs
 from reproduce.grid import registry
 from reproduce.grid.idle_cpu import idlest_cpu
-from reproduce.grid.plan_history import finished_walls, record_history
 from reproduce.grid.store import RecordStore, RunSpec
 
 __all__ = ["PlannedRun", "ColumnCost", "Speed", "Probe", "SpeedCheck", "plan_runs",
-           "column_costs", "moppo_speed", "speed_check", "one_core", "estimate_s", "schedule",
-           "factor", "speed_key", "attach_records", "calibration", "estimate_note"]
+           "column_costs", "moppo_speed", "speed_check", "one_core", "schedule", "speed_key"]
 
 CHECK_S = 10.0  # the speed check's time box (seconds); a probe started before it ends finishes
 
@@ -307,100 +305,6 @@ def _speed_check(runs: Sequence[PlannedRun], seconds: float,
 def _as_planned(run: PlannedRun) -> PlannedRun:
     """The probe of ``run`` as a planned run of its own (its MOPPO settings are measured too)."""
     return PlannedRun(run.label, run.probe, run.probe)
-
-
-def factor(probe: Probe | None, check: SpeedCheck, runs: Sequence[PlannedRun]
-            ) -> tuple[float, float]:
-    """(wall-time factor, evaluation share) of a probe against MOPPO of its K on its task."""
-    if probe is None:
-        return 1.0, 1.0
-    speed = check.speeds[speed_key(probe.spec, runs)]
-    share = (probe.eval_steps / max(probe.train_steps, 1)) / max(speed.eval_per_train(), 1e-9)
-    moppo_s = speed.seconds(probe.train_steps, probe.eval_steps)
-    return probe.seconds / max(moppo_s, 1e-9), share
-
-
-def _evaluated_share(spec: RunSpec) -> float:
-    return registry.evaluated_share(spec.algorithm, spec.task_id, spec.run_budget, spec.config)
-
-
-def attach_records(check: SpeedCheck, runs: Sequence[PlannedRun], root: str) -> SpeedCheck:
-    """Fill ``check.history`` and ``check.measured`` from the records under ``root`` made on this
-    CPU (:mod:`reproduce.grid.plan_history`); returns ``check``."""
-    check.history = record_history(runs, root)
-    check.measured = finished_walls(runs, root)
-    return check
-
-
-def estimate_s(run: PlannedRun, check: SpeedCheck, runs: Sequence[PlannedRun],
-               full_eval: bool = False) -> float:
-    """The estimated wall seconds of ``run`` on one core, or on the whole machine where the
-    check was made so (module docstring): test episodes as
-    short as in the speed check, or (``full_eval``) all running to the horizon; 0 when done.
-    A one-core run with measured siblings (``check.history``) gets their shortest wall time, or
-    (``full_eval``) their longest; else the speed-check estimate times :func:`calibration`."""
-    if run.done:
-        return 0.0
-    history = check.history.get(run.spec)
-    if history and not check.whole_machine:  # measured siblings (module docstring)
-        return history[-1] if full_eval else history[0]
-    # one ratio for both figures (taken at the horizon), so that low stays at most high
-    ratio = calibration(run.spec, check, runs, full_eval=True)
-    return _speed_estimate(run.spec, check, runs, full_eval) * (1.0 if ratio is None
-                                                               else ratio[0])
-
-
-def calibration(spec: RunSpec, check: SpeedCheck, runs: Sequence[PlannedRun],
-                full_eval: bool = False) -> tuple[float, int] | None:
-    """(median of measured ÷ speed-check estimate, how many runs) over the plan's finished runs
-    of the same task, budget and protocol whose records were made on this CPU
-    (``check.measured``) and whose algorithm and MOPPO settings the check measured; None where
-    there is none, or on a whole-machine check (module docstring)."""
-    if check.whole_machine:
-        return None
-    ratios = []
-    for done, wall in check.measured.items():  # the few finished runs, not the whole plan
-        same = (done.task_id, done.budget, done.protocol) == (
-            spec.task_id, spec.budget, spec.protocol)
-        if (not same or _probe_of(done, check) is None
-                or speed_key(done, runs) not in check.speeds):
-            continue
-        ratios.append(wall / max(_speed_estimate(done, check, runs, full_eval), 1e-9))
-    return (statistics.median(ratios), len(ratios)) if ratios else None
-
-
-def estimate_note(run: PlannedRun, check: SpeedCheck, runs: Sequence[PlannedRun]) -> str:
-    """Where a pending run's estimate comes from, for ``--plan``'s line: its siblings' records,
-    a calibration, or (empty) the speed check alone."""
-    if run.done or check.whole_machine:
-        return ""
-    n = len(check.history.get(run.spec, ()))
-    if n:
-        return (" (measured: the wall time of 1 other seed's record on this CPU)" if n == 1 else
-                f" (measured: the wall times of {n} other seeds' records on this CPU)")
-    ratio = calibration(run.spec, check, runs, full_eval=True)
-    if ratio is None:
-        return ""
-    return (f" (the speed check ×{ratio[0]:.2f}, as {ratio[1]} finished run"
-            f"{'s' if ratio[1] > 1 else ''} of this task and budget on this CPU took)")
-
-
-def _probe_of(spec: RunSpec, check: SpeedCheck) -> Probe | None:
-    kind = envs.task_spec(spec.task_id).kind
-    return check.probes.get((spec.algorithm, kind)) or next(
-        (p for (a, _), p in check.probes.items() if a == spec.algorithm), None)
-
-
-def _speed_estimate(spec: RunSpec, check: SpeedCheck, runs: Sequence[PlannedRun],
-                    full_eval: bool) -> float:
-    """The speed check's estimate of ``spec`` (module docstring), whether or not it has run."""
-    probe = _probe_of(spec, check)
-    scale, share = factor(probe, check, runs)
-    if probe is not None:  # a run that evaluates at round ends only, against its probe
-        share *= _evaluated_share(spec) / _evaluated_share(probe.spec)
-    speed = check.speeds[speed_key(spec, runs)]
-    train = spec.total_env_steps
-    return scale * speed.seconds(train, train * share * speed.eval_per_train(full_eval))
 
 
 def schedule(durations: Sequence[float], cores: int) -> tuple[float, list[list[int]]]:

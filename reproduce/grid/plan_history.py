@@ -1,6 +1,6 @@
 """The wall times of finished records that ``--plan`` and ``--within`` estimate from
-(:func:`reproduce.grid.plan.estimate_s`): only records made on this CPU (vendor, family and model,
-as each record's ``extra["machine"]`` names it) and finished (``status`` ok).
+(:func:`reproduce.grid.plan_estimate.estimate_s`): only records made on this CPU (vendor, family
+and model, as each record's ``extra["machine"]`` names it) and finished (``status`` ok).
 
 Where the records of a pending run's other seeds (the same spec but
 for the seed) are present and were made on this CPU (vendor, family and model, as each record's
@@ -16,7 +16,7 @@ two at a time on two cores run slower than one alone) and is not used for ``--wh
 plans, since a record does not say how many cores it ran on.
 
 A run with no sibling records is the speed check's estimate times
-:func:`reproduce.grid.plan.calibration`: the
+:func:`reproduce.grid.plan_estimate.calibration`: the
 median of measured ÷ estimated over the plan's finished runs of the same task, budget and
 protocol on this CPU, for the same reasons (the speed check's bias is mostly the task's: its
 untrained policies' short episodes), so that the first seed of a new column borrows what the

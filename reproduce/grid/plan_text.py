@@ -11,12 +11,10 @@ from reproduce.grid.plan import (
     PlannedRun,
     SpeedCheck,
     column_costs,
-    estimate_note,
-    estimate_s,
-    factor,
     schedule,
     speed_key,
 )
+from reproduce.grid.plan_estimate import estimate_note, estimate_s, factor
 from reproduce.grid.store import RunSpec
 
 __all__ = ["brief", "format_plan", "per_run_lines"]
@@ -89,8 +87,8 @@ def per_run_lines(runs: Sequence[PlannedRun], low: Sequence[float], high: Sequen
                   notes: Mapping[RunSpec, str] | None = None) -> list[str]:
     """The pending runs, longest first, one line per (column, task, estimate, note): which
     preferences and seeds, and the estimate of each (low – high) on one core, or on the whole
-    machine, followed by its note (:func:`reproduce.grid.plan.estimate_note`: where it comes
-    from)."""
+    machine, followed by its note (:func:`reproduce.grid.plan_estimate.estimate_note`: where it
+    comes from)."""
     notes = notes or {}
     groups: dict[tuple[str, str, float, float, str], list[PlannedRun]] = {}
     for r, lo, hi in zip(runs, low, high, strict=True):

@@ -66,7 +66,7 @@ def _worker_stop(_signum: int, _frame: Any) -> None:
     :class:`RunInterrupted`), or ends after :func:`stop_grace_s` seconds; a worker with no such
     run, or a second SIGTERM, ends at once."""
     import signal
-    if stop_requested() is None and request_stop("SIGTERM"):
+    if stop_requested() is None and hasattr(signal, "SIGALRM") and request_stop("SIGTERM"):
         signal.signal(signal.SIGALRM, _worker_end)
         signal.setitimer(signal.ITIMER_REAL, stop_grace_s())
         return
@@ -154,7 +154,7 @@ class StopSignals:
         StopSignals.last = self.requested = self.requested or name
         if not self.immediate:
             return
-        if first and request_stop(name):
+        if first and hasattr(signal, "SIGALRM") and request_stop(name):  # (no SIGALRM: Windows)
             grace = stop_grace_s()
             self.saved.setdefault(signal.SIGALRM, signal.signal(signal.SIGALRM, self._overdue))
             signal.setitimer(signal.ITIMER_REAL, grace)
