@@ -301,15 +301,16 @@ def test_other_seeds_records_on_this_cpu_set_the_estimate(tmp_path):
                            "seeds' records on this CPU)") for ln in lines)
 
 
-def test_other_columns_finished_runs_calibrate_the_speed_check(tmp_path):
+def test_a_columns_finished_runs_calibrate_its_speed_check_estimate(tmp_path):
     """A run without siblings of its own is the speed check's estimate times the median of
-    measured ÷ estimated over the plan's finished runs of its task and budget on this CPU."""
+    measured ÷ estimated over the plan's finished runs of its algorithm and budget on this CPU:
+    its task's where any, else its other tasks'; another algorithm's runs never calibrate it."""
     import dataclasses
 
     budget = get_budget("small")
     items = [i for i in _items(table6.EXPERIMENT, budget)
-             if i[1].algorithm in ("MOMPO", "MORAL") and i[1].task_id == "MO-Swimmer-v2"
-             and i[1].preference == "f1" and i[1].seed < 2]
+             if i[1].algorithm in ("MOMPO", "MORAL") and i[1].seed < 2
+             and i[1].task_id in ("MO-Swimmer-v2", "MO-Ant-v2")]
     runs = plan_runs(items, str(tmp_path))
     check = SpeedCheck()
     for r in runs + [PlannedRun(r.label, r.probe, r.probe) for r in runs]:
@@ -317,25 +318,41 @@ def test_other_columns_finished_runs_calibrate_the_speed_check(tmp_path):
         check.speeds[key] = _speed(r.spec.task_id, key[2], 1000.0, 500.0, 1.0, 1.0)
     for r in runs:  # factor 1 and MOPPO's evaluation share: the estimate is MOPPO's own time
         check.probes[(r.spec.algorithm, "mujoco")] = Probe(r.probe, 1.0 / 1000 + 1.0 / 500, 1, 1)
-    mompo = sorted((r for r in runs if r.spec.algorithm == "MOMPO"), key=lambda r: r.spec.seed)
-    moral = [r for r in runs if r.spec.algorithm == "MORAL"]
-    raw = estimate_mod.estimate_s(moral[0], check, runs)
-    train = moral[0].spec.total_env_steps
-    assert raw == pytest.approx(train / 1000 + train / 500)
-    # MOMPO seed 0 finished on this CPU in 0.5 × its estimate; seed 1 is pending
-    done = [dataclasses.replace(r, done=True) if r is mompo[0] else r for r in runs]
-    check.measured = {mompo[0].spec: 0.5 * estimate_mod.estimate_s(mompo[0], check, runs)}
-    assert estimate_mod.calibration(moral[0].spec, check, done) == (pytest.approx(0.5), 1)
-    assert estimate_mod.estimate_s(moral[0], check, done) == pytest.approx(0.5 * raw)
-    assert "×0.50, as 1 finished run of this task and budget" in estimate_mod.estimate_note(
-        moral[0], check, done)
-    # its own siblings win over the calibration
-    check.history = {mompo[1].spec: (100.0,)}
-    assert estimate_mod.estimate_s(mompo[1], check, done) == 100.0
-    assert "1 other seed's record" in estimate_mod.estimate_note(mompo[1], check, done)
-    # another task's finished runs do not calibrate, nor does a whole-machine check
-    other = {dataclasses.replace(mompo[0].spec, task_id="MO-Ant-v2"): 1.0}
-    assert estimate_mod.calibration(moral[0].spec, dataclasses.replace(check, measured=other),
-                                done) is None
-    assert estimate_mod.calibration(moral[0].spec, dataclasses.replace(check, whole_machine=True),
-                                done) is None
+
+    def run(algorithm, task, pref, seed):
+        return next(r for r in runs if (r.spec.algorithm, r.spec.task_id, r.spec.preference,
+                                        r.spec.seed) == (algorithm, task, pref, seed))
+
+    def raw(r):
+        return r.spec.total_env_steps / 1000 + r.spec.total_env_steps / 500
+
+    swim_done, ant_done = run("MOMPO", "MO-Swimmer-v2", "f1", 0), run("MOMPO", "MO-Ant-v2", "f1", 0)
+    assert estimate_mod.estimate_s(swim_done, check, runs) == pytest.approx(raw(swim_done))
+    finished = {swim_done.spec, ant_done.spec}
+    done = [dataclasses.replace(r, done=True) if r.spec in finished else r for r in runs]
+    # on this CPU MOMPO took 0.5 × its estimate on the Swimmer and 0.8 × on the Ant
+    check.measured = {swim_done.spec: 0.5 * raw(swim_done), ant_done.spec: 0.8 * raw(ant_done)}
+    swim_f2 = run("MOMPO", "MO-Swimmer-v2", "f2", 0)
+    assert estimate_mod.calibration(swim_f2.spec, check, done) == (pytest.approx(0.5), 1)
+    assert estimate_mod.estimate_s(swim_f2, check, done) == pytest.approx(0.5 * raw(swim_f2))
+    assert "×0.50, as 1 finished run of this column, task and budget" in (
+        estimate_mod.estimate_note(swim_f2, check, done))
+    ant_f2 = run("MOMPO", "MO-Ant-v2", "f2", 1)
+    assert estimate_mod.calibration(ant_f2.spec, check, done) == (pytest.approx(0.8), 1)
+    # without a finished run of its task, the column's other tasks calibrate it
+    only_swim = dataclasses.replace(check, measured={swim_done.spec: 0.5 * raw(swim_done)})
+    assert estimate_mod.calibration(ant_f2.spec, only_swim, done) == (pytest.approx(0.5), 1)
+    assert "×0.50, as 1 finished run of this column and budget on this CPU" in (
+        estimate_mod.estimate_note(ant_f2, only_swim, done))
+    # another column's finished runs do not calibrate (MORAL keeps the speed check's estimate)
+    moral = run("MORAL", "MO-Swimmer-v2", "f1", 0)
+    assert estimate_mod.calibration(moral.spec, check, done) is None
+    assert estimate_mod.estimate_s(moral, check, done) == pytest.approx(raw(moral))
+    assert estimate_mod.estimate_note(moral, check, done) == ""
+    # its own siblings win over the calibration, and a whole-machine check takes none
+    swim_s1 = run("MOMPO", "MO-Swimmer-v2", "f1", 1)
+    check.history = {swim_s1.spec: (100.0,)}
+    assert estimate_mod.estimate_s(swim_s1, check, done) == 100.0
+    assert "1 other seed's record" in estimate_mod.estimate_note(swim_s1, check, done)
+    assert estimate_mod.calibration(swim_f2.spec, dataclasses.replace(check, whole_machine=True),
+                                    done) is None

@@ -31,7 +31,7 @@ horizon (``high``, what policies that learned to walk or stand cost; on tasks th
 early both agree).
 **Measured history first** (:mod:`reproduce.grid.plan_history`): a pending run whose other
 seeds' records were made on this CPU is estimated from their wall times; one without is the
-speed check's estimate calibrated by the plan's finished runs of its task and budget. The
+speed check's estimate calibrated by the plan's finished runs of its algorithm and budget. The
 estimates themselves are :mod:`reproduce.grid.plan_estimate`'s; this module measures.
 
 Runs are scheduled longest-first over the workers (one core each): on this machine over

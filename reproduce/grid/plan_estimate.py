@@ -15,7 +15,8 @@ from reproduce.grid.plan import PlannedRun, Probe, SpeedCheck, speed_key
 from reproduce.grid.plan_history import finished_walls, record_history
 from reproduce.grid.store import RunSpec
 
-__all__ = ["factor", "attach_records", "estimate_s", "calibration", "estimate_note"]
+__all__ = ["factor", "attach_records", "estimate_s", "calibration", "calibration_scope",
+           "estimate_note"]
 
 
 def factor(probe: Probe | None, check: SpeedCheck, runs: Sequence[PlannedRun]
@@ -62,20 +63,38 @@ def estimate_s(run: PlannedRun, check: SpeedCheck, runs: Sequence[PlannedRun],
 def calibration(spec: RunSpec, check: SpeedCheck, runs: Sequence[PlannedRun],
                 full_eval: bool = False) -> tuple[float, int] | None:
     """(median of measured ÷ speed-check estimate, how many runs) over the plan's finished runs
-    of the same task, budget and protocol whose records were made on this CPU
-    (``check.measured``) and whose algorithm and MOPPO settings the check measured; None where
-    there is none, or on a whole-machine check (module docstring)."""
+    of the same algorithm, budget and protocol whose records were made on this CPU
+    (``check.measured``) and whose MOPPO settings the check measured: those of the same task
+    where there are any, else those of the algorithm's other tasks (:func:`calibration_scope`).
+    None where there is none, or on a whole-machine check (module docstring)."""
+    scope = calibration_scope(spec, check, runs)
+    if scope is None:
+        return None
+    ratios = [wall / max(_speed_estimate(done, check, runs, full_eval), 1e-9)
+              for done, wall in scope[0]]
+    return statistics.median(ratios), len(ratios)
+
+
+def calibration_scope(spec: RunSpec, check: SpeedCheck, runs: Sequence[PlannedRun]
+                      ) -> tuple[list[tuple[RunSpec, float]], bool] | None:
+    """The finished runs (spec, wall s) that calibrate ``spec``'s estimate and whether they are
+    of its task: the same algorithm, budget and protocol, on this CPU; its task's where any
+    finished, else its other tasks'. Other algorithms never calibrate it: on one task the
+    speed check's error differs by algorithm far more than by task. On MO-Hopper-v2 at the paper
+    budget (Zen 4, one core each beside another run, 2026-12-24) measured ÷ estimated was 0.27
+    for PBMORL and 0.48–0.59 for MORL-Adaptation, MORAL and MOMPO; META-MORL's first seed, put
+    at 1:34–1:44 h by their median, had done 37 % of its steps after 66 min (the speed check
+    alone: 3:04–3:43 h). None where there is none, or on a whole-machine check."""
     if check.whole_machine:
         return None
-    ratios = []
-    for done, wall in check.measured.items():  # the few finished runs, not the whole plan
-        same = (done.task_id, done.budget, done.protocol) == (
-            spec.task_id, spec.budget, spec.protocol)
-        if (not same or _probe_of(done, check) is None
-                or speed_key(done, runs) not in check.speeds):
-            continue
-        ratios.append(wall / max(_speed_estimate(done, check, runs, full_eval), 1e-9))
-    return (statistics.median(ratios), len(ratios)) if ratios else None
+    mine = [(done, wall) for done, wall in check.measured.items()  # the few finished runs
+            if (done.algorithm, done.budget, done.protocol) == (
+                spec.algorithm, spec.budget, spec.protocol)
+            and _probe_of(done, check) is not None and speed_key(done, runs) in check.speeds]
+    same_task = [(done, wall) for done, wall in mine if done.task_id == spec.task_id]
+    if same_task:
+        return same_task, True
+    return (mine, False) if mine else None
 
 
 def estimate_note(run: PlannedRun, check: SpeedCheck, runs: Sequence[PlannedRun]) -> str:
@@ -88,10 +107,12 @@ def estimate_note(run: PlannedRun, check: SpeedCheck, runs: Sequence[PlannedRun]
         return (" (measured: the wall time of 1 other seed's record on this CPU)" if n == 1 else
                 f" (measured: the wall times of {n} other seeds' records on this CPU)")
     ratio = calibration(run.spec, check, runs, full_eval=True)
-    if ratio is None:
+    scope = calibration_scope(run.spec, check, runs)
+    if ratio is None or scope is None:
         return ""
+    where = "this column, task and budget" if scope[1] else "this column and budget"
     return (f" (the speed check ×{ratio[0]:.2f}, as {ratio[1]} finished run"
-            f"{'s' if ratio[1] > 1 else ''} of this task and budget on this CPU took)")
+            f"{'s' if ratio[1] > 1 else ''} of {where} on this CPU took)")
 
 
 def _probe_of(spec: RunSpec, check: SpeedCheck) -> Probe | None:

@@ -16,11 +16,11 @@ two at a time on two cores run slower than one alone) and is not used for ``--wh
 plans, since a record does not say how many cores it ran on.
 
 A run with no sibling records is the speed check's estimate times
-:func:`reproduce.grid.plan_estimate.calibration`: the
-median of measured ÷ estimated over the plan's finished runs of the same task, budget and
-protocol on this CPU, for the same reasons (the speed check's bias is mostly the task's: its
-untrained policies' short episodes), so that the first seed of a new column borrows what the
-other columns' runs took.
+:func:`reproduce.grid.plan_estimate.calibration`: the median of measured ÷ estimated over the
+plan's finished runs of the same algorithm, budget and protocol on this CPU (its task's where
+any, else its other tasks'), for the same reasons. Other columns' runs do not calibrate it: the
+speed check's error is mostly the algorithm's (its probe's factor at the smoke budget), so that
+one column's ratio says little about another's on the same task.
 """
 
 from __future__ import annotations
