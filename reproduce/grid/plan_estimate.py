@@ -68,10 +68,14 @@ def calibration(spec: RunSpec, check: SpeedCheck, runs: Sequence[PlannedRun],
     where there are any, else those of the algorithm's other tasks (:func:`calibration_scope`).
     None where there is none, or on a whole-machine check (module docstring)."""
     scope = calibration_scope(spec, check, runs)
-    if scope is None:
-        return None
+    return None if scope is None else _median_ratio(scope[0], check, runs, full_eval)
+
+
+def _median_ratio(finished: list[tuple[RunSpec, float]], check: SpeedCheck,
+                  runs: Sequence[PlannedRun], full_eval: bool) -> tuple[float, int]:
+    """(median of wall ÷ speed-check estimate, how many) over ``finished`` (spec, wall s)."""
     ratios = [wall / max(_speed_estimate(done, check, runs, full_eval), 1e-9)
-              for done, wall in scope[0]]
+              for done, wall in finished]
     return statistics.median(ratios), len(ratios)
 
 
@@ -106,10 +110,10 @@ def estimate_note(run: PlannedRun, check: SpeedCheck, runs: Sequence[PlannedRun]
     if n:
         return (" (measured: the wall time of 1 other seed's record on this CPU)" if n == 1 else
                 f" (measured: the wall times of {n} other seeds' records on this CPU)")
-    ratio = calibration(run.spec, check, runs, full_eval=True)
     scope = calibration_scope(run.spec, check, runs)
-    if ratio is None or scope is None:
+    if scope is None:
         return ""
+    ratio = _median_ratio(scope[0], check, runs, full_eval=True)
     where = "this column, task and budget" if scope[1] else "this column and budget"
     return (f" (the speed check ×{ratio[0]:.2f}, as {ratio[1]} finished run"
             f"{'s' if ratio[1] > 1 else ''} of {where} on this CPU took)")

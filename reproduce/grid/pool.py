@@ -65,12 +65,23 @@ def _worker_stop(_signum: int, _frame: Any) -> None:
     (:func:`pbmorl.core.checkpoint.request_stop`; the runner returns it as
     :class:`RunInterrupted`), or ends after :func:`stop_grace_s` seconds; a worker with no such
     run, or a second SIGTERM, ends at once."""
-    import signal
-    if stop_requested() is None and hasattr(signal, "SIGALRM") and request_stop("SIGTERM"):
-        signal.signal(signal.SIGALRM, _worker_end)
-        signal.setitimer(signal.ITIMER_REAL, stop_grace_s())
+    if stop_requested() is None and _stop_at_save_point("SIGTERM", _worker_end) is not None:
         return
     _worker_end()
+
+
+def _stop_at_save_point(name: str, overdue: Callable[..., None]) -> tuple[float, Any] | None:
+    """Ask the checkpointed run here to stop at its next save point
+    (:func:`pbmorl.core.checkpoint.request_stop`) and arm SIGALRM to call ``overdue`` after
+    :func:`stop_grace_s` seconds; returns (the grace, SIGALRM's previous handler), or None,
+    arming nothing, where no such run trains or there is no SIGALRM (Windows)."""
+    import signal
+    if not hasattr(signal, "SIGALRM") or not request_stop(name):
+        return None
+    grace = stop_grace_s()
+    previous = signal.signal(signal.SIGALRM, overdue)
+    signal.setitimer(signal.ITIMER_REAL, grace)
+    return grace, previous
 
 
 def _worker_end(*_: Any) -> None:
@@ -154,10 +165,10 @@ class StopSignals:
         StopSignals.last = self.requested = self.requested or name
         if not self.immediate:
             return
-        if first and hasattr(signal, "SIGALRM") and request_stop(name):  # (no SIGALRM: Windows)
-            grace = stop_grace_s()
-            self.saved.setdefault(signal.SIGALRM, signal.signal(signal.SIGALRM, self._overdue))
-            signal.setitimer(signal.ITIMER_REAL, grace)
+        armed = _stop_at_save_point(name, self._overdue) if first else None
+        if armed is not None:
+            grace, previous = armed
+            self.saved.setdefault(signal.SIGALRM, previous)
             print(f"{name}: the run stops at its next save point, its checkpoint saved (within "
                   f"{grace:g} s; {name} again stops it now)", file=sys.stderr, flush=True)
             return
