@@ -15,15 +15,16 @@ from reproduce.runs import curves
 from reproduce.runs.curves import algorithm_curves, align, best_so_far, curves_figure
 
 SWIM = "MO-Swimmer-v2"
+B1000 = Budget(1000)
 
 
-def _result(algorithm, seed, points, task=SWIM, pref="f1"):
+def _result(algorithm, seed, points, task=SWIM, pref="f1", budget=B1000):
     """A record whose ``points`` are (env_steps, objectives) pairs, in the given order."""
     pts = [EvaluatedPoint(tuple(map(float, f)), (0.5,) * len(f), s, j, 0)
            for j, (s, f) in enumerate(points)]
     m = len(points[0][1]) if points else 2
     extra = {} if pref is None else {"run_spec": {"preference": pref}}
-    return RunResult(algorithm, task, seed, Budget(1000), {}, np.zeros((0, m)), np.zeros((0, m)),
+    return RunResult(algorithm, task, seed, budget, {}, np.zeros((0, m)), np.zeros((0, m)),
                      points=pts, extra=extra)
 
 
@@ -175,3 +176,31 @@ def test_per_policy_axis_divides_each_run_by_its_k():
     plt.close(fig)
     with pytest.raises(ValueError, match="unknown x axis"):
         algorithm_curves([pb], "objective", 0, x="slot")
+
+
+def test_one_algorithm_at_two_budgets_is_two_curves_in_one_colour():
+    """The small budget's seeds beside the paper budget's: the same seed numbers at different
+    budgets are different runs, one curve per budget, the larger budget solid."""
+    paper, small = Budget(8000, per_task=True), Budget(500, per_task=True)
+    runs = [_result("PBMORL", s, [(100, (s, 0)), (8000, (s + 4, 0))], budget=paper)
+            for s in range(2)]
+    runs += [_result("PBMORL", s, [(100, (2 * s, 0)), (500, (2 * s + 1, 0))], budget=small)
+             for s in range(3)]
+    runs.append(_result("MOMPO", 0, [(200, (7, 0))], budget=small))
+    out = algorithm_curves(runs, "objective", 0)
+    assert list(out) == ["PBMORL at B = 8,000", "PBMORL at B = 500", "MOMPO at B = 500"]
+    assert out["PBMORL at B = 8,000"].mean.tolist() == [0.5, 4.5]
+    assert out["PBMORL at B = 500"].mean.tolist() == [2.0, 3.0]  # seeds 0-2: (0,1), (2,3), (4,5)
+    assert out["PBMORL at B = 500"].budget == small and out["MOMPO at B = 500"].seeds == (0,)
+    fig = curves_figure(runs, "objective", log_x=True)
+    ax = fig.axes[0]
+    assert [t.get_text() for t in ax.get_legend().get_texts()] == [
+        "PBMORL at B = 8,000 (2 seeds)", "PBMORL at B = 500 (3 seeds)",
+        "MOMPO at B = 500 (1 seed)"]
+    big, little = ax.lines[:2]
+    assert big.get_color() == little.get_color()
+    assert big.get_linestyle() == "-" and little.get_linestyle() == "--"
+    assert ax.get_xscale() == "log"
+    plt.close(fig)
+    assert algorithm_curves(runs[:2], "objective", 0).keys() == {"PBMORL"}  # one budget: plain
+    assert curves.budget_label(Budget(1000)) == "B = 1,000 in all"

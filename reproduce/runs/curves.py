@@ -1,7 +1,7 @@
 """Learning curves of stored run records against training env steps:
 
     python -m reproduce.curves RUN.json [...] [--metric objective|eps_star] [--objective i]
-        [--preference fi] [--band minmax|std] [--x run|policy] [--out FILE.png]
+        [--preference fi] [--band minmax|std] [--x run|policy] [--log-x] [--out FILE.png]
 
 Per algorithm, the mean over its seeds of a best-so-far value over every policy evaluated so far
 (``RunResult.points``, all slots): the largest f_i (``objective``, raw units; i 1-based, default
@@ -17,6 +17,11 @@ run's steps divided by K, the policies it trains in parallel
 (:func:`reproduce.grid.registry.parallel_policies`), the axis on which the paper's protocol
 charges every column the same budget B (a K = 6 population and a one-network peer both end at
 B; on the run's axis the population runs K times as far).
+
+Records of one algorithm at several budgets (for example ``small`` beside ``paper``) are one
+curve per (algorithm, budget B), labelled with B and drawn in the algorithm's colour, solid at the
+largest B and dashed or dotted at the smaller ones; ``--log-x`` spreads the smaller budgets'
+early steps.
 """
 
 from __future__ import annotations
@@ -33,31 +38,34 @@ import matplotlib.pyplot as plt
 import numpy as np
 
 import envs
-from pbmorl.core.interface import RunResult
+from pbmorl.core.interface import Budget, RunResult
 from pbmorl.core.metrics import epsilon
 from pbmorl.interactive.app import objective_units
 from reproduce.report.figures import load_records, save_as
 from reproduce.report.tables import golden_for
 
-__all__ = ["Curve", "best_so_far", "align", "algorithm_curves", "resolve_preference",
-           "curves_figure", "main", "METRICS", "BANDS", "AXES"]
+__all__ = ["Curve", "best_so_far", "align", "algorithm_curves", "budget_label",
+           "resolve_preference", "curves_figure", "main", "METRICS", "BANDS", "AXES"]
 
 METRICS = ("objective", "eps_star")
 BANDS = ("minmax", "std")
 AXES = ("run", "policy")  # x: the run's training env steps, or per policy (÷ K)
 _XLABEL = {"run": "training env steps of the run",
            "policy": "training env steps per policy (the run's ÷ K policies in parallel)"}
+_STYLES = ("-", "--", ":")  # the largest budget of a mixed set, the next, the rest
 _PREF = re.compile(r"^(f|fz)([1-9])$")
 
 
 @dataclass(frozen=True)
 class Curve:
-    """One algorithm's aligned seeds: ``steps`` (G,) env steps, ``values`` (k, G) per seed."""
+    """One algorithm's aligned seeds: ``steps`` (G,) env steps, ``values`` (k, G) per seed;
+    ``budget`` their common budget where the set mixes budgets (else None)."""
 
     algorithm: str
     seeds: tuple[int, ...]
     steps: np.ndarray
     values: np.ndarray
+    budget: Budget | None = None
 
     @property
     def mean(self) -> np.ndarray:
@@ -163,20 +171,24 @@ def _setup(results: Sequence[RunResult], metric: str, objective: int | None,
 def algorithm_curves(results: Sequence[RunResult], metric: str = "objective",
                      objective: int | None = None, preference: str | None = None,
                      x: str = "run") -> dict[str, Curve]:
-    """One :class:`Curve` per algorithm (first-appearance order) of records of one task.
-    ``objective`` is 0-based (metric ``objective`` only; default the preference's); ``preference``
-    as :func:`resolve_preference` reads it; ``x`` one of :data:`AXES` (module docstring)."""
+    """One :class:`Curve` per algorithm (first-appearance order) of records of one task, keyed
+    by its name; where the records span several budgets, one per (algorithm, budget), keyed
+    ``"<algorithm> at B = <env steps>"``. ``objective`` is 0-based (metric ``objective`` only;
+    default the preference's); ``preference`` as :func:`resolve_preference` reads it; ``x`` one of
+    :data:`AXES` (module docstring)."""
     if x not in AXES:
         raise ValueError(f"unknown x axis {x!r}; choose from {', '.join(AXES)}")
     spec, _, i = _setup(results, metric, objective, preference)
-    per_alg: dict[str, list[RunResult]] = {}
+    mixed = len({r.budget for r in results}) > 1
+    groups: dict[str, list[RunResult]] = {}
     for r in results:
-        per_alg.setdefault(r.algorithm, []).append(r)
+        groups.setdefault(f"{r.algorithm} at {budget_label(r.budget)}" if mixed else r.algorithm,
+                          []).append(r)
     out = {}
-    for alg, runs in per_alg.items():
+    for key, runs in groups.items():
         seeds = [r.seed for r in runs]
         if len(set(seeds)) < len(seeds):
-            raise ValueError(f"{alg}: seed {max(seeds, key=seeds.count)} appears twice (records "
+            raise ValueError(f"{key}: seed {max(seeds, key=seeds.count)} appears twice (records "
                              "of different configurations mixed?)")
         raw = [best_so_far(r, metric, i, golden_for(spec.task_id, i, r) if metric == "eps_star"
                            else None, spec.eps_scale, _per(r) if x == "policy" else 1)
@@ -184,9 +196,16 @@ def algorithm_curves(results: Sequence[RunResult], metric: str = "objective",
         grid, values = align(raw)
         keep = np.isfinite(values).all(axis=0)
         if not keep.any():
-            raise ValueError(f"{alg}: its seeds' evaluations share no env-step range")
-        out[alg] = Curve(alg, tuple(seeds), grid[keep], values[:, keep])
+            raise ValueError(f"{key}: its seeds' evaluations share no env-step range")
+        out[key] = Curve(runs[0].algorithm, tuple(seeds), grid[keep], values[:, keep],
+                         runs[0].budget if mixed else None)
     return out
+
+
+def budget_label(budget: Budget) -> str:
+    """``"B = 8,000,000"``: env steps per task (``per_task``, the paper's protocol), with
+    ``" in all"`` where the budget counts all policies together."""
+    return f"B = {budget.env_steps:,}" + ("" if budget.per_task else " in all")
 
 
 def _per(result: RunResult) -> int:
@@ -198,24 +217,33 @@ def _per(result: RunResult) -> int:
 
 def curves_figure(results: Sequence[RunResult], metric: str = "objective",
                   objective: int | None = None, preference: str | None = None,
-                  band: str = "minmax", command: str = "", x: str = "run") -> plt.Figure:
-    """The learning-curve figure (see the module docstring); ``objective`` 0-based."""
+                  band: str = "minmax", command: str = "", x: str = "run",
+                  log_x: bool = False) -> plt.Figure:
+    """The learning-curve figure (see the module docstring); ``objective`` 0-based; ``log_x`` a
+    logarithmic env-step axis."""
     if band not in BANDS:
         raise ValueError(f"unknown band {band!r}; choose from {', '.join(BANDS)}")
     curves = algorithm_curves(results, metric, objective, preference, x)
     spec, pref, i = _setup(results, metric, objective, preference)
     fig, ax = plt.subplots(figsize=(5.0, 3.4))
+    colors = {alg: f"C{k % 10}" for k, alg in enumerate(dict.fromkeys(
+        c.algorithm for c in curves.values()))}  # one colour per algorithm, across budgets
+    sizes = sorted({c.budget.env_steps for c in curves.values() if c.budget}, reverse=True)
     names = []
-    for k, c in enumerate(curves.values()):
-        low, high, color = *c.band(band), f"C{k % 10}"
-        label = f"{c.algorithm} ({len(c.seeds)} seed{'s' * (len(c.seeds) > 1)})"
+    for key, c in curves.items():
+        low, high, color = *c.band(band), colors[c.algorithm]
+        style = "-" if c.budget is None else _STYLES[min(sizes.index(c.budget.env_steps), 2)]
+        label = f"{key} ({len(c.seeds)} seed{'s' * (len(c.seeds) > 1)})"
         names.append(label)
         if len(c.steps) == 1:  # evaluated once (e.g. at the end): a point with its spread
             ax.errorbar(c.steps, c.mean, yerr=[c.mean - low, high - c.mean], fmt="o", ms=3,
                         capsize=2, color=color, label=label)
             continue
-        ax.plot(c.steps, c.mean, drawstyle="steps-post", color=color, lw=1.2, label=label)
+        ax.plot(c.steps, c.mean, drawstyle="steps-post", color=color, lw=1.2, ls=style,
+                label=label)
         ax.fill_between(c.steps, low, high, step="post", color=color, alpha=0.2, lw=0)
+    if log_x:
+        ax.set_xscale("log")
     ylabel = (f"best f{i + 1} {spec.objective_names[i]} {objective_units(spec.task_id)[i]}"
               if metric == "objective" else "ε* (thousands)" if spec.eps_scale == 1000
               else "ε* (distance to the golden point, return units)")
@@ -246,6 +274,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--band", choices=BANDS, default="minmax")
     parser.add_argument("--x", choices=AXES, default="run",
                         help="the run's training env steps, or per policy (÷ K)")
+    parser.add_argument("--log-x", action="store_true", help="a logarithmic env-step axis")
     parser.add_argument("--out", default="curves.png", help="output file (.png; a .pdf too)")
     args = parser.parse_args(argv)
     results = load_records(parser, args.runs)
@@ -254,7 +283,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     objective = None if args.objective is None else args.objective - 1
     try:
         fig = curves_figure(results, args.metric, objective, args.preference, args.band, command,
-                            args.x)
+                            args.x, args.log_x)
     except ValueError as err:
         parser.error(str(err))
     save_as(fig, args.out)
