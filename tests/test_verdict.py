@@ -129,7 +129,8 @@ def test_paper_row_block_compares_each_column_and_ranks_pbmorl(tmp_path):
     _row_csv(os.path.join(results, "paper-hopper", "partial", "table6.csv"),
              [("MORL-Adaptation", 9.977, 1, 9.942), ("MOMPO", 8.0, 1, 8.583)])
     lines = verdict.paper_row_block(results)
-    assert "[2 of its 7 columns](results/paper-hopper/partial/table6.md) so far" in lines[0]
+    assert ("2 of its 7 columns so far: [Table 6](results/paper-hopper/partial/table6.md))"
+            in lines[0])
     # 9.977 − 9.942 = +0.035, 9.977 / 9.942 = 1.0035; 8 − 8.583 = −0.583, 8 / 8.583 = 0.932
     assert "- MORL-Adaptation: ours 9.977 (1 seed), paper 9.942: difference +0.035, " \
            "ratio 1.004." in lines
@@ -139,12 +140,15 @@ def test_paper_row_block_compares_each_column_and_ranks_pbmorl(tmp_path):
     _row_csv(os.path.join(results, "paper-hopper", "partial", "table7.csv"),
              [("PBMORL", 5.0, 3, 4.587), ("RA", 4.9, 3, 4.903)])
     lines = verdict.paper_row_block(results)
-    assert "[4 of its 7 columns]" in lines[0]
+    assert lines[0].endswith("4 of its 7 columns so far: [Table 6](results/paper-hopper/partial/"
+                             "table6.md), [Table 7](results/paper-hopper/partial/table7.md)):")
     assert lines[-1] == "- PBMORL ranks 2 of the 4 columns: not the paper's (1 of 4)."
     # the whole table wins over its partial copy
     _row_csv(os.path.join(results, "paper-hopper", "table7.csv"),
              [("PBMORL", 4.0, 3, 4.587), ("RA", 4.9, 3, 4.903)])
-    assert verdict.paper_row_block(results)[-1] == "- PBMORL ranks 1 of the 4 columns: the paper's."
+    lines = verdict.paper_row_block(results)
+    assert lines[-1] == "- PBMORL ranks 1 of the 4 columns: the paper's."
+    assert "[Table 7](results/paper-hopper/table7.md)" in lines[0]
 
 
 def _partial_grid(results, done, total, signs):

@@ -179,41 +179,42 @@ PAPER_ROW = ("paper-hopper", "MO-Hopper-v2", "f2")  # folder under results/, tas
 PAPER_ROW_COLUMNS = 7  # PBMORL, MORL-Adaptation, META-MORL, MOMPO, MORAL (Table 6), PGMORL, RA
 
 
-def _paper_row_frame(results: str) -> tuple[pd.DataFrame, str | None, bool]:
+def _paper_row_frame(results: str) -> tuple[pd.DataFrame, dict[str, str], bool]:
     """The row's ε* cells from Tables 6 and 7 (whole tables first, else the partial ones), one
-    per algorithm (Table 6's PBMORL where both have it); the first table's .md file read, and
-    whether any came from partial/."""
+    per algorithm (Table 6's PBMORL where both have it); the .md file of each table read (table
+    name → path), and whether any came from partial/."""
     folder, task, pref = PAPER_ROW
-    frames, partial, first = [], False, None
+    frames, partial, read = [], False, {}
     for table in ("table6", "table7"):
         for sub, is_partial in (("", False), ("partial", True)):
             path = os.path.join(results, folder, sub, f"{table}.csv")
             if os.path.exists(path):
                 frames.append(pd.read_csv(path))
                 partial |= is_partial
-                first = first or path[:-len(".csv")] + ".md"
+                read[table] = path[:-len(".csv")] + ".md"
                 break
     if not frames:
-        return pd.DataFrame(), None, False
+        return pd.DataFrame(), {}, False
     cells = pd.concat(frames, ignore_index=True)
     cells = cells[(cells.task == task) & (cells.preferred_objective == pref)
                   & (cells.metric == "eps_star")]
-    return cells.drop_duplicates("algorithm", keep="first").reset_index(drop=True), first, partial
+    return cells.drop_duplicates("algorithm", keep="first").reset_index(drop=True), read, partial
 
 
 def paper_row_block(results: str) -> list[str]:
     """The paper-budget row's verdict line (module docstring), from its CSVs."""
     folder, task, pref = PAPER_ROW
-    cells, first, partial = _paper_row_frame(results)
+    cells, read, partial = _paper_row_frame(results)
     budget = get_budget("paper")
     head = (f"**The paper's budget on one row** ({task}, the DM preferring {pref}, "
             f"B = {budget.steps(task):,} env steps per policy, ε*, smaller is better")
     if cells.empty:
         return [f"{head}): no column finished yet: `python -m reproduce.table6 --budget paper "
                 f"--only {task} --preferences {pref} --seeds 3`."]
-    rel = os.path.relpath(str(first), os.path.dirname(results) or ".")
-    lines = [f"{head}; [{len(cells)} of its {PAPER_ROW_COLUMNS} columns]({rel})"
-             f"{' so far' if partial else ''}):", ""]
+    links = ", ".join(f"[Table {name[-1]}]({os.path.relpath(md, os.path.dirname(results) or '.')})"
+                      for name, md in read.items())
+    lines = [f"{head}; {len(cells)} of its {PAPER_ROW_COLUMNS} columns"
+             f"{' so far' if partial else ''}: {links}):", ""]
     for r in cells.itertuples():
         seeds = int(r.seeds)
         lines.append(f"- {r.algorithm}: ours {r.mean:.3f} ({seeds} seed{'s' * (seeds != 1)}), "
