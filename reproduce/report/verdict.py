@@ -67,8 +67,7 @@ def replication_block(results: str) -> list[str]:
             signs = pd.read_csv(path)
             seeds = int(signs[["seeds_reference", "seeds_peer"]].min().min()) if len(
                 signs) else 0
-            rel = os.path.relpath(os.path.join(results, folder, f"{table}.md"),
-                                  os.path.dirname(results) or ".")
+            rel = _link(results, os.path.join(results, folder, f"{table}.md"))
             lines += [f"**[Table {table[-1]}]({rel}), `{budget.name}` budget, "
                       f"{protocol_summary(protocol)}** (at least "
                       f"{seeds} seed(s) a cell; level: equal at the printed precision):", "",
@@ -97,8 +96,7 @@ def _complete_partial(results: str, folder: str, table: str, protocol: str) -> l
     p, signs = _partial_files(results, folder, table)
     if p is None or signs is None or int(p.runs_done) < int(p.runs_total):
         return []
-    rel = os.path.relpath(os.path.join(results, folder, "partial", f"{table}.md"),
-                          os.path.dirname(results) or ".")
+    rel = _link(results, os.path.join(results, folder, "partial", f"{table}.md"))
     return [f"**[Table {table[5:]}]({rel}), `{p.budget}` budget, {protocol_summary(protocol)}** "
             f"(seeds {p.seeds} of every cell, {p.selection}: all {int(p.runs_total)} runs; "
             "level: equal at the printed precision):", "", *sign_summary(signs), ""]
@@ -124,8 +122,7 @@ def _progress_line(results: str, folder: str, table: str, protocol: str) -> list
     if not os.path.exists(path):
         return []
     p = pd.read_csv(path, keep_default_na=False).iloc[0]
-    rel = os.path.relpath(os.path.join(results, folder, "partial", f"{table}.md"),
-                          os.path.dirname(results) or ".")
+    rel = _link(results, os.path.join(results, folder, "partial", f"{table}.md"))
     what = f", {p.selection}" if p.selection else ""
     return [f"- Progress: [Table {table[5:]} at `{p.budget}`]({rel}), "
             f"{protocol_summary(protocol).split(':')[0]}: {int(p.runs_done)} of "
@@ -149,7 +146,7 @@ def go2_block(results: str) -> list[str]:
                 f"`python -m reproduce.table1 --budget {GO2_BUDGET}`."]
     folder, partial = found
     seeds = pd.read_csv(os.path.join(folder, "table1_seeds.csv"))
-    rel = os.path.relpath(os.path.join(folder, "table1.md"), os.path.dirname(results) or ".")
+    rel = _link(results, os.path.join(folder, "table1.md"))
     rows = seeds.groupby(["preference", "setting"], dropna=False).ngroups  # PPO: no preference
     what = (f"{rows} of its {GO2_ROWS} rows so far (partial)" if partial
             else f"all {GO2_ROWS} rows")
@@ -173,6 +170,11 @@ def go2_block(results: str) -> list[str]:
         lines.append(f"- PBMORL's chosen policies: fastest {fastest:.3f} m/s (paper: {paper}), "
                      f"lowest survived share of the test episodes {pb.survived.min():.2f}.")
     return lines
+
+
+def _link(results: str, path: str) -> str:
+    """``path`` relative to the folder above ``results`` (the README's), for a Markdown link."""
+    return os.path.relpath(path, os.path.dirname(results) or ".")
 
 
 PAPER_ROW = ("paper-hopper", "MO-Hopper-v2", "f2")  # folder under results/, task, preference
@@ -211,8 +213,7 @@ def paper_row_block(results: str) -> list[str]:
     if cells.empty:
         return [f"{head}): no column finished yet: `python -m reproduce.table6 --budget paper "
                 f"--only {task} --preferences {pref} --seeds 3`."]
-    links = ", ".join(f"[Table {name[-1]}]({os.path.relpath(md, os.path.dirname(results) or '.')})"
-                      for name, md in read.items())
+    links = ", ".join(f"[Table {name[-1]}]({_link(results, md)})" for name, md in read.items())
     lines = [f"{head}; {len(cells)} of its {PAPER_ROW_COLUMNS} columns"
              f"{' so far' if partial else ''}: {links}):", ""]
     for r in cells.itertuples():
